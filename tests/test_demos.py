@@ -176,3 +176,24 @@ def test_demo_command_lists_every_demo(capsys):
     text = capsys.readouterr().out
     for name in DEMOS:
         assert name in text
+
+
+def test_rate_selection_names_and_orders_the_rates():
+    from clot_fenicsx.studies.sent import RATES, select_rates
+
+    assert select_rates("1/200, 1/3,1/40") == [RATES[0], RATES[3], RATES[5]]
+    with pytest.raises(ValueError, match="unknown loading rate.*1/7.*known.*1/3, 1/6"):
+        select_rates("1/3,1/7")
+    with pytest.raises(ValueError, match="twice"):
+        select_rates(["1/3", "1/3"])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["demo", "sent-rates", "--rates", "1/5"], "unknown loading rate"),
+    (["demo", "plate-hole", "--rates", "1/3"], "sent-rates only"),
+])
+def test_demo_command_rejects_bad_rates(argv, message, capsys):
+    from clot_fenicsx.cli import main
+
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err

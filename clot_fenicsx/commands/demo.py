@@ -36,6 +36,9 @@ def register(subparsers) -> None:
                    help="the paper's rate-independent damage law, without the numerical "
                    "regularisation of failure (FRACTURE_REGULARISATION) that lets the runs "
                    "continue past the force maximum")
+    p.add_argument("--rates", metavar="LIST", default=None,
+                   help="sent-rates only: the loading rates to run, e.g. 1/3,1/40,1/200 (mm/s; "
+                   "default: all six, --quick: 1/3,1/40,1/200)")
     p.add_argument("--verbose", "-v", action="store_true", help="log every time step")
     p.set_defaults(func=run)
 
@@ -53,8 +56,22 @@ def run(args) -> int:
     logging.getLogger("clot_fenicsx.simulation").setLevel(sim_level if comm.rank == 0
                                                           else logging.ERROR)
     out = args.out or f"results/{args.name}"
+    options = {}
+    if args.rates is not None:
+        from clot_fenicsx.studies.sent import select_rates
+
+        if args.name != "sent-rates":
+            print(f"clot-fenicsx demo: --rates applies to sent-rates only, not {args.name}",
+                  file=sys.stderr)
+            return 2
+        try:
+            select_rates(args.rates)
+        except ValueError as err:
+            print(f"clot-fenicsx demo: {err}", file=sys.stderr)
+            return 2
+        options["rates"] = args.rates
     summary = run_demo(args.name, quick=args.quick, out=out, comm=comm, plots=not args.no_plots,
-                       regularise=not args.paper_law)
+                       regularise=not args.paper_law, **options)
     if comm.rank == 0:
         claims = summary.get("claims", [])
         agree = sum(1 for c in claims if c["holds"] is True)

@@ -41,11 +41,13 @@ def demo_function(name: str):
 
 
 def run_demo(name: str, quick: bool = False, out=None, comm=None, plots: bool = True,
-             regularise: bool = True) -> dict:
+             regularise: bool = True, **options) -> dict:
     """Run demo ``name`` (default output folder ``results/NAME``); returns its summary.
 
     ``regularise``: use the numerical regularisation of failure of the package
     (``clot_fenicsx.parameters.FRACTURE_REGULARISATION``, when it exists) so that the runs can
-    continue past the force maximum; False: the paper's rate-independent damage law."""
+    continue past the force maximum; False: the paper's rate-independent damage law.
+    ``options``: demo-specific keywords (``sent-rates``: ``rates``, see
+    :func:`clot_fenicsx.studies.sent.select_rates`)."""
     return demo_function(name)(quick=quick, out=out or f"results/{name}", comm=comm, plots=plots,
-                               regularise=regularise)
+                               regularise=regularise, **options)

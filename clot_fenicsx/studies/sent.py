@@ -58,6 +58,22 @@ def settings(quick: bool) -> dict:
     return dict(QUICK if quick else FULL)
 
 
+def select_rates(names) -> list[tuple[float, str]]:
+    """The entries of :data:`RATES` named by ``names`` ("1/3", "1/40", ... or a string
+    "1/3,1/40"), fastest first (the order the rate claims assume); an unknown name raises
+    ``ValueError`` listing the known ones."""
+    if isinstance(names, str):
+        names = [n for n in names.replace(" ", "").split(",") if n]
+    known = {text: (rate, text) for rate, text in RATES}
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ValueError(f"unknown loading rate(s) {', '.join(bad) or '(none given)'} for "
+                         f"sent-rates; known (mm/s): {', '.join(known)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"loading rates given twice: {', '.join(names)}")
+    return sorted((known[n] for n in names), reverse=True)
+
+
 def _specimen(cfg):
     import meshes
 
@@ -268,7 +284,7 @@ def run_rates(quick: bool = False, out="results/sent-rates", comm=None, plots: b
     study = Study("sent-rates", "Single-edge cracked specimen at six loading rates", out, quick,
                   comm, figures_paper="Fig. 19 (and 20-22)", regularise=regularise)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
-    rates = [RATES[i] for i in cfg["rates"]] if rates is None else rates
+    rates = [RATES[i] for i in cfg["rates"]] if rates is None else select_rates(rates)
     results = []
     for rate, text in rates:
         results.append(study.run(_case(f"rate_{text.replace('/', '_')}", f"{text} mm/s",
@@ -285,6 +301,8 @@ def run_rates(quick: bool = False, out="results/sent-rates", comm=None, plots: b
     # the paper's two stages: as the rate falls from 1/3 to 1/40 mm/s, u_c and F_max rise
     # (stage I); below 1/40 mm/s they fall (stage II)
     k = int(np.argmax(uc))
+    # testable with 1/40 mm/s and a faster and a slower rate
+    testable = bool(np.any(np.isclose(rr, 1 / 40)) and rr.max() > 1 / 40 and rr.min() < 1 / 40)
     study.numbers["rate_of_largest_u_c"] = float(rr[k])
     passed = all(r.peak.passed for r in results)
     note = "" if passed else "some maxima were not passed (last converged point)"
@@ -295,12 +313,12 @@ def run_rates(quick: bool = False, out="results/sent-rates", comm=None, plots: b
                 "falls from 1/3 to 1/40 mm/s (stage I) and decreases below 1/40 mm/s (stage II)",
                 "u_c " + ", ".join(f"{u:.3g}" for u in uc) + f" mm for rates {names} mm/s; "
                 f"largest at {rates[k][1]} mm/s",
-                bool(0 < k < len(rr) - 1 and math.isclose(rr[k], 1 / 40)) if len(rr) >= 3
+                bool(0 < k < len(rr) - 1 and math.isclose(rr[k], 1 / 40)) if testable
                 else None, note)
     study.claim("Fig. 19b", "the maximum force follows the same two stages (largest at "
                 "~1/40 mm/s)", "F_max " + ", ".join(f"{f:.4g}" for f in fmax)
                 + f" N for rates {names} mm/s; largest at {rates[kf][1]} mm/s",
-                bool(0 < kf < len(rr) - 1 and math.isclose(rr[kf], 1 / 40)) if len(rr) >= 3
+                bool(0 < kf < len(rr) - 1 and math.isclose(rr[kf], 1 / 40)) if testable
                 else None, note)
     stiff = [float(np.interp(min(2.0, r.curve["u"][-1]), np.r_[0, r.curve["u"]],
                              np.r_[0, r.curve["F"]])) for r in results]
