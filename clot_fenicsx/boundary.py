@@ -23,7 +23,6 @@ import difflib
 from dataclasses import dataclass
 
 import numpy as np
-
 from dolfinx import fem
 
 

@@ -33,7 +33,6 @@ point NaN, so that the line search rejects it.
 from __future__ import annotations
 
 import ufl
-
 from dolfinx import fem
 
 from . import compat

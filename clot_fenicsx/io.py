@@ -13,11 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import ufl
-from petsc4py import PETSc
-
 from dolfinx import fem
 from dolfinx.fem import petsc as fem_petsc
 from dolfinx.io import XDMFFile
+from petsc4py import PETSc
 
 from . import compat
 

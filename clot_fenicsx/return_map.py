@@ -163,7 +163,8 @@ class ClotReturnMap:
         eps = self._eps
         I1e = ufl.variable(ufl.exp(2 * eps[0]) + ufl.exp(2 * eps[1]) + ufl.exp(2 * eps[2]))
         Je = ufl.variable(ufl.exp(eps[0] + eps[1] + eps[2]))
-        W_neq = model.nonequilibrium_energy(I1e, Je, J, cur["lam_fm"], cur["d"], J_cp_e, H_TCA, H_TC)
+        W_neq = model.nonequilibrium_energy(I1e, Je, J, cur["lam_fm"], cur["d"], J_cp_e, H_TCA,
+                                            H_TC)
         W_a, W_b = ufl.diff(W_neq, I1e), ufl.diff(W_neq, Je)
         self._neq = lay.evaluator(ufl.as_vector(
             [W_a, W_b, ufl.diff(W_a, I1e), ufl.diff(W_a, Je), ufl.diff(W_b, Je)]))
@@ -259,7 +260,8 @@ class ClotReturnMap:
             if eps is not None:
                 break
         else:
-            raise ReturnMapError(f"viscous corrector did not converge in {self.max_iterations} iterations")
+            raise ReturnMapError(
+                f"viscous corrector did not converge in {self.max_iterations} iterations")
         self._eps_correction = eps - eps_tr
         # Cv^{-1} = F^{-1} Be F^{-T},  Be = Q diag(exp(2 eps)) Q^T
         Cv_inv = _congruence(Finv, Q, np.exp(2.0 * eps))
@@ -297,7 +299,8 @@ class ClotReturnMap:
             if size < self._quadratic_exit and self._global_max(np.abs(lam - newton)) == 0.0:
                 break
         else:
-            raise ReturnMapError(f"monomer-stretch update did not converge in {self.max_iterations} iterations")
+            raise ReturnMapError(
+                f"monomer-stretch update did not converge in {self.max_iterations} iterations")
         st.set("lam_fm", lam)
 
         new = {"Cv_inv": Cv_inv, "lam_fm": lam, "d": d_new}

@@ -16,10 +16,9 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from dolfinx.fem import petsc as fem_petsc
 from mpi4py import MPI
 from petsc4py import PETSc
-
-from dolfinx.fem import petsc as fem_petsc
 
 from . import compat
 

@@ -17,7 +17,8 @@ not drive damage (Y^i lacks its contribution), and intact points (f = 1) are unc
 
 At *broken* points (``f_res`` > 0 and f^fib < f_res, see ``damage.py``) W is replaced by a
 residual solid (``residual_energy``) with f_res times the intact initial moduli, whose stress
-saturates at large stretch, plus the intact equilibrium compaction barriers, with mu_0 = n^fib n_0S mu^fib + n^m mu^m and
+saturates at large stretch, plus the intact equilibrium compaction barriers, with
+mu_0 = n^fib n_0S mu^fib + n^m mu^m and
 lambda_0 = n^fib lambda_l^fib + n^m lambda_l^m (of the order of the intact initial moduli);
 the fibrin and cell energies are then evaluated at the undeformed invariants
 (I1 = I1e = 3, J = Je = 1) and multiplied by 0, so that the 8-chain locking singularity of a
@@ -173,7 +174,6 @@ class ClotModel:
     def _barrier_eq(self, J, H_TCA):
         """n^fib H_TCA lambda_cp xi(J) + n^m lambda_cp^m xi(J): the compaction terms of the
         equilibrium energies (equ:XI_lambda_cp, equ:XI_lambda_cp_cell)."""
-        m = ufl_backend()
         fb, c = self.fibrin, self.cells
         return (self.n_fib * H_TCA * compaction_lame(fb.lambda_l, fb.J_cp) * self._xi_c(J, fb.J_cp)
                 + self.n_m * compaction_lame(c.lambda_l, c.J_cp) * self._xi_c(J, c.J_cp))
@@ -219,7 +219,8 @@ class ClotModel:
         ds = d if d_switch is None else d_switch
         I1e, Je, J = (self._intact(ds, H_TC, x, x0) for x, x0 in ((I1e, 3.0), (Je, 1.0), (J, 1.0)))
         f = self.damage.f_fib(d, H_TC)
-        W = self.n_fib * f * H_TCA * self.fibrin.nonequilibrium_energy(I1e, Je, J, lam_fm, J_cp_e, m)
+        W = self.n_fib * f * H_TCA * self.fibrin.nonequilibrium_energy(I1e, Je, J, lam_fm,
+                                                                       J_cp_e, m)
         if not self.degrade_compaction:
             W = W + (1.0 - f) * self._barrier_neq(Je, J_cp_e, H_TCA)
         return self._intact(ds, H_TC, W, 0.0)
@@ -234,7 +235,8 @@ class ClotModel:
         f = self.damage.f_m(d)
         W = self.n_m * f * c.equilibrium_energy(I1, J, m)
         if not self.degrade_compaction:
-            W = W + (1.0 - f) * self.n_m * compaction_lame(c.lambda_l, c.J_cp) * self._xi_c(J, c.J_cp)
+            lam_cp = compaction_lame(c.lambda_l, c.J_cp)
+            W = W + (1.0 - f) * self.n_m * lam_cp * self._xi_c(J, c.J_cp)
         return self._intact(ds, H_TC, W, 0.0)
 
     def residual_energy(self, I1, J, H_TCA):

@@ -1,6 +1,7 @@
 r"""Compaction-point volumetric terms (paper, equ:XI_lambda_cp, equ:XI_lambda_cp_neq).
 
-    xi(J) = J_cp ln J + (1 - J_cp)/(J_cp - 2) [ ln((J_cp - J)/(J (J_cp - 1) - J_cp)) - ln(1 - J_cp) ]
+    xi(J) = J_cp ln J
+            + (1 - J_cp)/(J_cp - 2) [ ln((J_cp - J)/(J (J_cp - 1) - J_cp)) - ln(1 - J_cp) ]
     lambda_cp = lambda_l [1 + J_cp (1 + J_cp^2/(1 - J_cp))]^{-1}
 
 xi(1) = 0, xi'(1) = 0, and xi -> +inf as J -> J_cp (all pores closed): the volumetric

@@ -14,7 +14,8 @@ Stretches (MODEL-NOTES item 4):
     Lambda_00   = lambda_sw0 / lambda_fm     undeformed-state fibre stretch (p_0, beta_0)
 
 Equilibrium part (equ:free_energy_component_physical_chain_eq):
-    W_eq0 = n_0S mu [chi(Lambda) - chi(Lambda_00)] - z ln J + lambda_cp[(ln^2 J + (J-1)^2)/4 + xi(J)]
+    W_eq0 = n_0S mu [chi(Lambda) - chi(Lambda_00)] - z ln J
+            + lambda_cp[(ln^2 J + (J-1)^2)/4 + xi(J)]
     z     = (n_0S mu / 3) sqrt(n) beta_0 Lambda_00        (zero-stress term, item 2)
 Non-equilibrium part (equ:free_energy_component_physical_chain_neq), Be = elastic left
 Cauchy-Green tensor, I1e = tr Be, Je = sqrt(det Be), J_cp^e = n_0S / J_v:

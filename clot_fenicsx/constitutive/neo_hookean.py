@@ -37,7 +37,8 @@ class NeoHookeanSolid:
     def energy_of_F(self, F):
         J = ufl.det(F)
         lnJ = ufl.ln(J)
-        return 0.5 * self.mu * (ufl.tr(F.T * F) - 3.0) - self.mu * lnJ + 0.5 * self.lmbda * lnJ * lnJ
+        return (0.5 * self.mu * (ufl.tr(F.T * F) - 3.0) - self.mu * lnJ
+                + 0.5 * self.lmbda * lnJ * lnJ)
 
     def effective_first_piola(self, s):
         F = s.F
