@@ -160,3 +160,14 @@ def test_test_command_fails_when_no_test_is_collected():
     output = result.stdout + result.stderr
     assert "[test] serial: FAILED (no tests collected)" in output
     assert "[test] mpirun -n 2: FAILED (no tests collected)" in output
+
+
+@pytest.mark.skip_in_parallel
+def test_sources_pass_ruff():
+    """The lint configuration of pyproject.toml holds for every source folder."""
+    ruff = shutil.which("ruff", path=str(Path(sys.executable).parent)) or shutil.which("ruff")
+    if ruff is None:
+        pytest.skip("ruff is not installed (it comes with the 'test' extra)")
+    run = subprocess.run([ruff, "check", "--output-format", "concise", "clot_fenicsx", "meshes",
+                          "demos", "tests"], cwd=ROOT, capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
