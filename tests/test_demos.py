@@ -197,3 +197,16 @@ def test_demo_command_rejects_bad_rates(argv, message, capsys):
 
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_claims_store_python_booleans(mpi_tmp_path):
+    """A claim's verdict from numpy (``spread < 0.05``) is a Python bool, so the command's
+    count of reproduced statements (``holds is True``) and summary.json agree."""
+    from clot_fenicsx.studies.common import Study
+
+    study = Study("t", "t", mpi_tmp_path / "study", quick=True)
+    study.claim("Fig. 0", "x", "y", np.float64(0.01) < 0.05)
+    study.claim("Fig. 0", "x", "y", np.array([1.0, 2.0]).sum() < 0)
+    study.claim("Fig. 0", "x", "y", None)
+    assert [c.holds for c in study.claims] == [True, False, None]
+    assert study.claims[0].holds is True and study.claims[1].holds is False

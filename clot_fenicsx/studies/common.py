@@ -450,6 +450,8 @@ class Study:
         return self.out / "figures" / filename
 
     def claim(self, figure, paper, measured, holds, note=""):
+        # numpy booleans (e.g. ``spread < 0.05``) become Python ones: callers test ``is True``
+        holds = None if holds is None else bool(holds)
         self.claims.append(Claim(figure, paper, measured, holds, note))
 
     def section(self, title: str, text: str):
