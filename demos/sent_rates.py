@@ -11,7 +11,8 @@
 # **Paper figure.** Fig. 19: force-displacement curves and the maximum force and critical
 # displacement u_c (displacement at the maximum force) against the rate -- two stages, u_c
 # rising as the rate falls to ~1/40 mm/s, then falling. Figs. 20-22: pore pressure, fluid
-# fraction, fluid velocity per rate. ``--quick``: coarse mesh, c_d0/beta_d = 0.36 mm^2.
+# fraction, fluid velocity per rate. ``--quick``: coarse mesh, c_d0/beta_d = 0.64 mm^2, three
+# rates (1/3, 1/40, 1/200 mm/s). ``--rates 1/3,1/40`` runs a subset.
 #
 #     .venv/bin/python demos/sent_rates.py --quick
 #     mpirun -n 2 .venv/bin/python demos/sent_rates.py --quick
@@ -27,6 +28,7 @@ from clot_fenicsx.studies import sent
 parser = argparse.ArgumentParser(description="loading-rate study (Fig. 19)")
 parser.add_argument("--quick", action="store_true", help="coarse CI-sized variant")
 parser.add_argument("--out", default="results/sent-rates")
+parser.add_argument("--rates", default=None, help="a subset, e.g. 1/3,1/40,1/200 (mm/s)")
 args = parser.parse_args()
 logging.basicConfig(level=logging.WARNING)
 logging.getLogger("clot_fenicsx.studies").setLevel(
@@ -36,7 +38,7 @@ logging.getLogger("clot_fenicsx.studies").setLevel(
 # ## Run the six rates
 
 # %%
-summary = sent.run_rates(quick=args.quick, out=args.out)
+summary = sent.run_rates(quick=args.quick, out=args.out, rates=args.rates)
 res = summary["results"]
 
 # %% [markdown]
