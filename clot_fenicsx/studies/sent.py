@@ -15,8 +15,8 @@ on the specimen (N, times 6.5 mm); the displacement is the load-pin travel u_y.
 * ``sent-rates``: middle fibrin at 1/3, 1/6, 1/20, 1/40, 1/80, 1/200 mm/s; maximum force and
   critical displacement u_c (displacement at the maximum force) against the rate (Fig. 19);
   pore pressure, fluid fraction and velocity at u_c (Figs. 20-22). Each rate stops once the
-  force has fallen 5 % below its maximum: Fig. 19 needs the maximum, and the post-peak steps
-  at 50 um resolution are the most expensive ones.
+  force has fallen 2 % below its maximum: Fig. 19 needs the maximum, and the post-peak steps
+  at 50 um resolution are the most expensive ones (small increments, many passes).
 
 ``--quick``: a CI-sized mesh (h_min = 0.4 mm, h_max = 3 mm, 1.6k cells) cannot resolve the
 table's nonlocal length l = sqrt(0.0289) = 0.17 mm; quick runs use c_d0/beta_d = 0.64 mm^2
@@ -45,7 +45,7 @@ LEVELS = (3.33, 10.0, 15.0, 20.0, 24.0)  # mm, Figs. 15, 16, 18
 FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 24.0, "du": 0.25, "growth": 1.5,
         "stagger_tol": 1e-7,
         "du_max": 0.5, "stop_drop": None, "every": 10, "levels": LEVELS,
-        "rates_u_end": 24.0, "rates_stop_drop": 0.05, "max_cutbacks": 6, "petsc": None}
+        "rates_u_end": 24.0, "rates_stop_drop": 0.02, "max_cutbacks": 6, "petsc": None}
 QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1.0},
          "cd": 0.64, "u_end": 22.0, "du": 0.25, "growth": 1.5, "stagger_tol": 1e-5,
          "du_max": 1.5, "stop_drop": 0.02, "every": 4, "levels": (3.33, 10.0),
