@@ -191,6 +191,8 @@ def test_rate_selection_names_and_orders_the_rates():
 @pytest.mark.parametrize("argv, message", [
     (["demo", "sent-rates", "--rates", "1/5"], "unknown loading rate"),
     (["demo", "plate-hole", "--rates", "1/3"], "sent-rates only"),
+    (["demo", "sent-rates", "--combine", "no/such/folder"], "no summary.json in no/such/folder"),
+    (["demo", "plate-hole", "--combine", "x"], "sent-rates only"),
 ])
 def test_demo_command_rejects_bad_rates(argv, message, capsys):
     from clot_fenicsx.cli import main
@@ -210,3 +212,72 @@ def test_claims_store_python_booleans(mpi_tmp_path):
     study.claim("Fig. 0", "x", "y", None)
     assert [c.holds for c in study.claims] == [True, False, None]
     assert study.claims[0].holds is True and study.claims[1].holds is False
+
+
+def _finished_rate_run(folder, rates_and_peaks, quick=True):
+    """A synthetic finished sent-rates folder: one case per (rate, text, u_c, F_max), curves
+    rising linearly to F_max at u_c and then falling 3 %, a peak snapshot on two triangles."""
+    from clot_fenicsx.postprocess import FieldSnapshot
+    from clot_fenicsx.studies.common import CaseResult, Study, _write_curve, peak
+
+    study = Study("sent-rates", "synthetic", folder, quick=quick)
+    for rate, text, uc, fmax in rates_and_peaks:
+        u = np.linspace(0.5, uc, 8).tolist() + [uc + 0.25, uc + 0.5]
+        f = [fmax * x / uc for x in u[:8]] + [0.985 * fmax, 0.97 * fmax]
+        curve = {"t": np.array(u) / rate, "u": np.array(u), "F": np.array(f),
+                 "d_max": np.linspace(0, 0.5, len(u))}
+        name = f"rate_{text.replace('/', '_')}"
+        snap = FieldSnapshot(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
+                             np.array([[0, 1, 2], [1, 3, 2]]), {"p": np.zeros(4)},
+                             {"damage": np.array([0.1, rate])}, uc / rate, uc, f"peak {text}")
+        study.results.append(CaseResult(
+            name=name, label=f"{text} mm/s", curve=curve, peak=peak(curve["u"], curve["F"]),
+            status="stopped after the peak", failure=None, wall_time=10.0, cpu_time=9.0,
+            steps=len(u), cells=2, dofs=10, h_min=0.4, h_max=3.0, params={"n_fib": 0.35},
+            meta={"rate_mm_per_s": rate, "n_fib": 0.35}, peak_snapshot=snap,
+            last_snapshot=snap))
+        if study.rank0:
+            _write_curve(study.out / "curves" / f"{name}.csv", curve)
+            snap.save(study.out / "snapshots" / f"{name}_peak.npz")
+            snap.save(study.out / "snapshots" / f"{name}_last.npz")
+    study.write()
+    return folder
+
+
+def test_combining_finished_rate_runs(mpi_tmp_path):
+    """``run_rates(combine=...)``: the cases of two finished runs analysed as one study,
+    ordered fastest first, with the two-stage claim evaluated over all of them."""
+    from clot_fenicsx.studies import sent
+    from clot_fenicsx.studies.common import load_results
+
+    a = _finished_rate_run(mpi_tmp_path / "a", [(1 / 3, "1/3", 10.0, 0.19),
+                                                (1 / 200, "1/200", 11.0, 0.17)])
+    b = _finished_rate_run(mpi_tmp_path / "b", [(1 / 40, "1/40", 12.0, 0.18)])
+    summary, results = load_results(a)
+    assert [r.name for r in results] == ["rate_1_3", "rate_1_200"]
+    assert results[0].peak.displacement == pytest.approx(10.0)
+    assert results[1].peak_snapshot.cell_data["damage"][1] == pytest.approx(1 / 200)
+
+    out = mpi_tmp_path / "combined"
+    s = sent.run_rates(quick=True, out=out, combine=[a, b], plots=False)
+    res = s["results"]
+    assert res["rates_mm_per_s"] == pytest.approx([1 / 3, 1 / 40, 1 / 200])
+    assert res["critical_displacement_mm"] == pytest.approx([10.0, 12.0, 11.0])
+    assert res["peak_force_N"] == pytest.approx([0.19, 0.18, 0.17])
+    def holds(start):
+        (c,) = [c for c in s["claims"] if c["paper"].startswith(start)]
+        return c["holds"]
+
+    assert holds("two stages: the critical displacement") is True
+    assert holds("the maximum force follows") is False
+    src = s["combined_from"]
+    assert [x["cases"] for x in src] == [["rate_1_3", "rate_1_200"], ["rate_1_40"]]
+    assert s["wall_time_s"] >= sum(x["wall_time_s"] for x in src)
+    assert (out / "curves" / "rate_1_40.csv").is_file() and (out / "report.md").is_file()
+    with pytest.raises(ValueError, match="already in the study"):
+        sent.run_rates(quick=True, out=mpi_tmp_path / "c", combine=[a, a], plots=False)
+    with pytest.raises(ValueError, match="quick"):
+        sent.run_rates(quick=False, out=mpi_tmp_path / "d", combine=[a], plots=False)
+    with pytest.raises(FileNotFoundError, match="summary.json"):
+        sent.run_rates(quick=True, out=mpi_tmp_path / "e", combine=[out / "curves"],
+                       plots=False)

@@ -11,6 +11,7 @@ import argparse
 import json
 import logging
 import sys
+from pathlib import Path
 
 from clot_fenicsx.studies import DEMOS
 
@@ -39,6 +40,10 @@ def register(subparsers) -> None:
     p.add_argument("--rates", metavar="LIST", default=None,
                    help="sent-rates only: the loading rates to run, e.g. 1/3,1/40,1/200 (mm/s; "
                    "default: all six, --quick: 1/3,1/40,1/200)")
+    p.add_argument("--combine", metavar="DIR", nargs="+", default=None,
+                   help="sent-rates only: analyse the cases of finished sent-rates runs (their "
+                   "output folders, e.g. subsets run as separate jobs with --rates) together, "
+                   "without running any case; writes the combined report to --out")
     p.add_argument("--verbose", "-v", action="store_true", help="log every time step")
     p.set_defaults(func=run)
 
@@ -70,8 +75,25 @@ def run(args) -> int:
             print(f"clot-fenicsx demo: {err}", file=sys.stderr)
             return 2
         options["rates"] = args.rates
-    summary = run_demo(args.name, quick=args.quick, out=out, comm=comm, plots=not args.no_plots,
-                       regularise=not args.paper_law, **options)
+    if args.combine is not None:
+        if args.name != "sent-rates" or args.rates is not None:
+            print("clot-fenicsx demo: --combine applies to sent-rates only, without --rates",
+                  file=sys.stderr)
+            return 2
+        missing = [d for d in args.combine if not (Path(d) / "summary.json").is_file()]
+        if missing:
+            print(f"clot-fenicsx demo: no summary.json in {', '.join(missing)} (--combine "
+                  "needs the output folders of finished sent-rates runs)", file=sys.stderr)
+            return 2
+        options["combine"] = args.combine
+    try:
+        summary = run_demo(args.name, quick=args.quick, out=out, comm=comm,
+                           plots=not args.no_plots, regularise=not args.paper_law, **options)
+    except (ValueError, FileNotFoundError) as err:
+        if "combine" not in options:
+            raise
+        print(f"clot-fenicsx demo: {err}", file=sys.stderr)
+        return 2
     if comm.rank == 0:
         claims = summary.get("claims", [])
         agree = sum(1 for c in claims if c["holds"] is True)

@@ -44,6 +44,7 @@ __all__ = [
     "Study",
     "fracture_regularisation",
     "length_scale",
+    "load_results",
     "model_parameters",
     "plot_curves",
     "run_case",
@@ -347,6 +348,49 @@ def _write_curve(path: Path, arrays: dict) -> None:
     np.savetxt(path, data, delimiter=",", header=",".join(keys), comments="", fmt="%.10g")
 
 
+#: keys of CaseResult.summary() that are not case metadata
+_SUMMARY_KEYS = {"label", "status", "failure", "steps", "wall_time_s", "cpu_time_s", "cells",
+                 "dofs", "h_min_mm", "h_max_mm", "last_displacement_mm", "max_damage",
+                 "peak_force_N", "critical_displacement_mm", "peak_passed", "drop_after_peak",
+                 "parameters"}
+
+
+def load_results(folder) -> tuple[dict, list[CaseResult]]:
+    """Read back a finished demo folder: its summary.json and one :class:`CaseResult` per case
+    (curve from ``curves/``, peak recomputed from it, snapshots from ``snapshots/``; no mesh).
+    Raises ``FileNotFoundError`` naming the missing file."""
+    folder = Path(folder)
+    path = folder / "summary.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} does not exist: not the output folder of a finished "
+                                "demo (summary.json is written when the demo ends)")
+    summary = json.loads(path.read_text())
+    results = []
+    for name, c in summary["cases"].items():
+        curve_path = folder / "curves" / f"{name}.csv"
+        if not curve_path.is_file():
+            raise FileNotFoundError(f"{curve_path} is missing (case {name} of {path})")
+        data = np.genfromtxt(curve_path, delimiter=",", names=True, ndmin=1)
+        curve = {k: np.atleast_1d(np.asarray(data[k], dtype=float)) for k in data.dtype.names}
+        snaps = sorted((folder / "snapshots").glob(f"{name}_[0-9]*_u*.npz"),
+                       key=lambda q: int(q.name[len(name) + 1:].split("_", 1)[0]))
+
+        def snapshot(suffix, name=name):
+            q = folder / "snapshots" / f"{name}_{suffix}.npz"
+            return FieldSnapshot.load(q) if q.is_file() else None
+
+        results.append(CaseResult(
+            name=name, label=c["label"], curve=curve,
+            peak=peak(curve["u"], curve["F"]) if len(curve["u"]) else None,
+            status=c["status"], failure=c.get("failure"), wall_time=c["wall_time_s"],
+            cpu_time=c["cpu_time_s"], steps=c["steps"], cells=c["cells"], dofs=c["dofs"],
+            h_min=c["h_min_mm"], h_max=c["h_max_mm"], params=c["parameters"],
+            meta={k: v for k, v in c.items() if k not in _SUMMARY_KEYS},
+            snapshots=[FieldSnapshot.load(q) for q in snaps],
+            peak_snapshot=snapshot("peak"), last_snapshot=snapshot("last")))
+    return summary, results
+
+
 # --------------------------------------------------------------------------- figures
 
 def _pyplot():
@@ -430,6 +474,7 @@ class Study:
         self.claims: list[Claim] = []
         self.sections: list[tuple[str, str]] = []
         self.numbers: dict = {}
+        self.sources: list[dict] = []  # runs a combined study was assembled from
         if self.comm.rank == 0:
             for sub in ("curves", "figures", "snapshots", "cases"):
                 (self.out / sub).mkdir(parents=True, exist_ok=True)
@@ -443,6 +488,37 @@ class Study:
         r = run_case(case, self.out, self.comm, prefix=f"{_sanitize(self.name)}_")
         self.results.append(r)
         return r
+
+    def add_finished(self, folder) -> list[CaseResult]:
+        """Add the cases of a finished run of this demo (its output folder) instead of running
+        them; their curves and snapshots are copied into this study's folder."""
+        import shutil
+
+        summary, results = load_results(folder)
+        if summary["demo"] != self.name or summary["quick"] != self.quick:
+            raise ValueError(f"{folder} holds demo {summary['demo']!r} (quick = "
+                             f"{summary['quick']}), not {self.name!r} (quick = {self.quick})")
+        if summary.get("fracture_regularisation") != self.regularisation:
+            raise ValueError(f"{folder} was run with fracture regularisation "
+                             f"{summary.get('fracture_regularisation')}, this study with "
+                             f"{self.regularisation}")
+        known = {r.name for r in self.results}
+        twice = [r.name for r in results if r.name in known]
+        if twice:
+            raise ValueError(f"case(s) {', '.join(twice)} of {folder} are already in the study")
+        if self.rank0:
+            src = Path(folder)
+            for r in results:
+                for sub, pattern in (("curves", f"{r.name}.csv"), ("snapshots", f"{r.name}_*")):
+                    for f in (src / sub).glob(pattern):
+                        shutil.copy2(f, self.out / sub / f.name)
+        self.comm.barrier()
+        self.sources.append({"folder": str(folder), "ranks": summary["ranks"],
+                             "wall_time_s": summary["wall_time_s"],
+                             "cpu_time_s": summary["cpu_time_s"],
+                             "cases": [r.name for r in results]})
+        self.results.extend(results)
+        return results
 
     def figure(self, filename: str, caption: str) -> Path:
         """Register a figure (relative to figures/); returns its path."""
@@ -468,12 +544,14 @@ class Study:
             "quick": self.quick,
             "ranks": self.comm.size,
             "fracture_regularisation": self.regularisation,
-            "wall_time_s": round(wall, 1),
-            "cpu_time_s": round(cpu, 1),
+            "wall_time_s": round(wall + sum(x["wall_time_s"] for x in self.sources), 1),
+            "cpu_time_s": round(cpu + sum(x["cpu_time_s"] for x in self.sources), 1),
             "cases": {r.name: r.summary() for r in self.results},
             "results": self.numbers,
             "claims": [dataclasses.asdict(c) for c in self.claims],
         }
+        if self.sources:
+            summary["combined_from"] = self.sources
         if self.rank0:
             with open(self.out / "summary.json", "w") as fh:
                 json.dump(_jsonable(summary), fh, indent=2)
@@ -488,6 +566,10 @@ class Study:
                  f"{self.comm.size} MPI rank(s); wall time {summary['wall_time_s']:.0f} s "
                  f"(CPU time of the busiest rank {summary['cpu_time_s']:.0f} s: the wall time on "
                  "an otherwise idle machine).", ""]
+        if self.sources:
+            lines += ["Combined from finished runs (times above are their sums): " + "; ".join(
+                f"`{x['folder']}` ({', '.join(x['cases'])}: {x['ranks']} rank(s), "
+                f"{x['wall_time_s']:.0f} s)" for x in self.sources) + ".", ""]
         if self.regularisation:
             lines += ["Failure is regularised numerically so that the runs can continue past the "
                       f"force maximum (not in the paper): `{self.regularisation}` "

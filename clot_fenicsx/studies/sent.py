@@ -277,19 +277,34 @@ def _fibrin_figures(study, order, low):
 # --------------------------------------------------------------------------- rates
 
 def run_rates(quick: bool = False, out="results/sent-rates", comm=None, plots: bool = True,
-              regularise: bool = True, rates=None) -> dict:
-    """Middle fibrin at six loading rates (Fig. 19); returns the summary (every rank)."""
+              regularise: bool = True, rates=None, combine=None) -> dict:
+    """Middle fibrin at six loading rates (Fig. 19); returns the summary (every rank).
+
+    ``rates``: a subset (see :func:`select_rates`). ``combine``: output folders of finished
+    ``sent-rates`` runs (e.g. of subsets run as separate jobs) whose cases are analysed
+    together instead of running any case (``quick`` and ``regularise`` must match them)."""
     cfg = settings(quick)
     cfg["regularise"] = regularise
     study = Study("sent-rates", "Single-edge cracked specimen at six loading rates", out, quick,
                   comm, figures_paper="Fig. 19 (and 20-22)", regularise=regularise)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
-    rates = [RATES[i] for i in cfg["rates"]] if rates is None else select_rates(rates)
-    results = []
-    for rate, text in rates:
-        results.append(study.run(_case(f"rate_{text.replace('/', '_')}", f"{text} mm/s",
-                                       "middle", rate, cfg, cfg["rates_u_end"],
-                                       cfg["rates_stop_drop"], ())))
+    if combine:
+        if rates is not None:
+            raise ValueError("give either rates (to run) or combine (finished runs), not both")
+        for folder in combine:
+            study.add_finished(folder)
+        by_rate = {r.meta["rate_mm_per_s"]: r for r in study.results}
+        known = {rate: text for rate, text in RATES}
+        rates = sorted(((r, known.get(r, f"{r:.4g}")) for r in by_rate), reverse=True)
+        results = [by_rate[r] for r, _ in rates]
+        study.results[:] = results
+    else:
+        rates = [RATES[i] for i in cfg["rates"]] if rates is None else select_rates(rates)
+        results = []
+        for rate, text in rates:
+            results.append(study.run(_case(f"rate_{text.replace('/', '_')}", f"{text} mm/s",
+                                           "middle", rate, cfg, cfg["rates_u_end"],
+                                           cfg["rates_stop_drop"], ())))
     rr = np.array([r for r, _ in rates])
     fmax = np.array([r.peak.force for r in results])
     uc = np.array([r.peak.displacement for r in results])
