@@ -104,29 +104,18 @@ QUICK = BenchOptions(cells=(16, 23, 32), steps=3)
 def notched_strip(comm, cells: int):
     """(mesh, facet_tags, groups) of the half strip with ``cells`` x ``cells`` squares
     (2 triangles each); groups ligament, notch, top, left, right."""
-    from dolfinx import mesh as dmesh
-
     from . import compat
+    from .boundary import tag_boundary
 
     msh = compat.rectangle(comm, (0.0, 0.0), (WIDTH, HEIGHT), cells, cells)
-    fdim = msh.topology.dim - 1
-    msh.topology.create_connectivity(fdim, msh.topology.dim)
-    where = {
+    facet_tags, groups = tag_boundary(msh, {
         "ligament": lambda x: np.isclose(x[1], 0.0) & (x[0] >= NOTCH - 1e-9),
         "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] < NOTCH - 1e-9),
         "top": lambda x: np.isclose(x[1], HEIGHT),
         "left": lambda x: np.isclose(x[0], 0.0),
         "right": lambda x: np.isclose(x[0], WIDTH),
-    }
-    groups, indices, values = {}, [], []
-    for tag, (name, select) in enumerate(where.items(), start=1):
-        facets = dmesh.locate_entities_boundary(msh, fdim, select)
-        groups[name] = tag
-        indices.append(facets)
-        values.append(np.full(facets.size, tag, dtype=np.int32))
-    indices, values = np.concatenate(indices), np.concatenate(values)
-    indices, first = np.unique(indices, return_index=True)  # a corner keeps its first tag
-    return msh, dmesh.meshtags(msh, fdim, indices.astype(np.int32), values[first]), groups
+    })
+    return msh, facet_tags, groups
 
 
 def strip_conditions():
@@ -180,13 +169,18 @@ def _status_kb(key: str) -> float | None:
     return None
 
 
-def _rss_mb() -> float:
-    kb = _status_kb("VmRSS")
+def _status_mb(key: str) -> float:
+    """/proc/self/status ``key`` in MB, or the peak RSS where /proc is not available."""
+    kb = _status_kb(key)
     if kb is None:
         import resource
 
         kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return kb / 1024.0
+
+
+def _rss_mb() -> float:
+    return _status_mb("VmRSS")
 
 
 def _reset_peak() -> bool:
@@ -200,12 +194,7 @@ def _reset_peak() -> bool:
 
 
 def _peak_mb() -> float:
-    kb = _status_kb("VmHWM")
-    if kb is None:
-        import resource
-
-        kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return kb / 1024.0
+    return _status_mb("VmHWM")
 
 
 def _libc():

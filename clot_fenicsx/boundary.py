@@ -15,6 +15,9 @@ forms are compiled once.
   which ``Impermeable(group)`` states explicitly (it adds nothing to the forms).
 * ``Traction(group, vector, ramp_time=0)``: nominal (reference) traction in MPa, ramped
   linearly over ``ramp_time`` seconds (step load if 0).
+
+``tag_boundary(mesh, {name: predicate})`` names boundary facets of a mesh built without
+gmsh (``compat.rectangle`` etc.) and returns ``(facet_tags, groups)``.
 """
 
 from __future__ import annotations
@@ -98,6 +101,27 @@ class Traction:
         if self.ramp_time <= 0.0:
             return 1.0
         return min(t / self.ramp_time, 1.0)
+
+
+def tag_boundary(mesh, where: dict):
+    """Facet tags and groups of the boundary facets selected by ``where`` (name ->
+    ``predicate(x) -> bool array`` on facet midpoints' coordinates, as for
+    ``dolfinx.mesh.locate_entities_boundary``); tags 1, 2, ... in the order of ``where``.
+    A facet selected by several predicates (a corner) keeps the first one. Returns
+    ``(facet_tags, groups)`` with ``groups`` mapping each name to its tag."""
+    from dolfinx import mesh as dmesh
+
+    fdim = mesh.topology.dim - 1
+    mesh.topology.create_connectivity(fdim, mesh.topology.dim)
+    groups, indices, values = {}, [], []
+    for tag, (name, select) in enumerate(where.items(), start=1):
+        facets = dmesh.locate_entities_boundary(mesh, fdim, select)
+        groups[name] = tag
+        indices.append(facets)
+        values.append(np.full(facets.size, tag, dtype=np.int32))
+    indices, values = np.concatenate(indices), np.concatenate(values)
+    indices, first = np.unique(indices, return_index=True)  # a corner keeps its first tag
+    return dmesh.meshtags(mesh, fdim, indices.astype(np.int32), values[first]), groups
 
 
 def check_group(name: str, groups: dict) -> int:

@@ -41,11 +41,10 @@ import argparse
 import time
 
 import numpy as np
-from dolfinx import mesh as dmesh
 from mpi4py import MPI
 
 from clot_fenicsx import compat
-from clot_fenicsx.boundary import Displacement, Drained, Impermeable
+from clot_fenicsx.boundary import Displacement, Drained, Impermeable, tag_boundary
 from clot_fenicsx.constitutive import ClotModel
 from clot_fenicsx.parameters import preset
 from clot_fenicsx.simulation import CoupledProblem, OutputOptions, Simulation, TimeStepping
@@ -74,26 +73,14 @@ def say(*lines):
 # %%
 W, H, NOTCH = 10.0, 10.0, 2.0  # mm
 msh = compat.rectangle(comm, (0.0, 0.0), (W, H), args.cells, args.cells)
-fdim = msh.topology.dim - 1
-msh.topology.create_connectivity(fdim, msh.topology.dim)
-
-where = {
+# name -> which boundary facets (midpoint coordinates x); a corner keeps the first name
+facet_tags, groups = tag_boundary(msh, {
     "ligament": lambda x: np.isclose(x[1], 0.0) & (x[0] >= NOTCH - 1e-9),
     "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] < NOTCH - 1e-9),
     "top": lambda x: np.isclose(x[1], H),
     "left": lambda x: np.isclose(x[0], 0.0),
     "right": lambda x: np.isclose(x[0], W),
-}
-groups, indices, values = {}, [], []
-for tag, (name, select) in enumerate(where.items(), start=1):
-    facets = dmesh.locate_entities_boundary(msh, fdim, select)
-    groups[name] = tag
-    indices.append(facets)
-    values.append(np.full(facets.size, tag, dtype=np.int32))
-indices, values = np.concatenate(indices), np.concatenate(values)
-# corner facets belong to one group only: keep the first tag of a facet
-indices, first = np.unique(indices, return_index=True)
-facet_tags = dmesh.meshtags(msh, fdim, indices, values[first])
+})
 
 # %% [markdown]
 # ## Model, boundary conditions, problem

@@ -240,3 +240,27 @@ def test_3d_plane_strain_block_matches_2d(undrained_block):
     diff = np.max(np.abs(P11_3d - P11_2d)) / np.max(np.abs(P11_2d))
     print(f"3D vs 2D plane strain: max relative difference {diff:.2e}")
     assert diff < 1e-6
+
+
+def test_tag_boundary_names_facets_and_gives_corners_the_first_name():
+    """A 4 x 4 unit square: 4 facets per side; the corner facets' owner is the first
+    predicate; the facet counts summed over ranks are exact."""
+    from clot_fenicsx import compat
+    from clot_fenicsx.boundary import tag_boundary
+
+    msh = compat.rectangle(WORLD, (0.0, 0.0), (1.0, 1.0), 4, 4)
+    tags, groups = tag_boundary(msh, {
+        "bottom": lambda x: np.isclose(x[1], 0.0),
+        "left": lambda x: np.isclose(x[0], 0.0),
+        "top": lambda x: np.isclose(x[1], 1.0),
+        "left_half_of_bottom": lambda x: np.isclose(x[1], 0.0) & (x[0] < 0.5),
+    })
+    assert groups == {"bottom": 1, "left": 2, "top": 3, "left_half_of_bottom": 4}
+    owned = msh.topology.index_map(1).size_local
+    local = tags.values[tags.indices < owned]
+    counts = [WORLD.allreduce(int(np.sum(local == t)), op=MPI.SUM) for t in (1, 2, 3, 4)]
+    # every facet has one tag: bottom keeps all 4 facets (a facet touching a corner is still
+    # a bottom facet; the predicates select facets, not vertices), the later
+    # left_half_of_bottom gets none
+    assert counts == [4, 4, 4, 0]
+    assert len(np.unique(tags.indices)) == len(tags.indices)
