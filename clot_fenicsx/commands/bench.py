@@ -22,6 +22,8 @@ import json
 import sys
 from collections.abc import Sequence
 
+from clot_fenicsx.commands import add_command, standalone_parser
+
 __all__ = ["add_arguments", "build_parser", "main", "register", "run"]
 
 NAME = "bench"
@@ -65,16 +67,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        NAME, help=HELP, description=HELP, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    return add_arguments(parser)
+    return add_command(subparsers, NAME, HELP, EPILOG, add_arguments)
 
 
 def build_parser(prog: str = "clot-fenicsx bench") -> argparse.ArgumentParser:
-    return add_arguments(argparse.ArgumentParser(
-        prog=prog, description=HELP, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter))
+    return standalone_parser(prog, HELP, EPILOG, add_arguments)
 
 
 def options_from_args(args: argparse.Namespace):

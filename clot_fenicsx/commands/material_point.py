@@ -19,6 +19,7 @@ import argparse
 import sys
 import time
 
+from clot_fenicsx.commands import add_command
 from clot_fenicsx.parameters import DEFAULT_PRESET, PRESET_NAMES, ParameterError
 
 __all__ = ["add_arguments", "register", "run"]
@@ -99,10 +100,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        NAME, help=HELP, description=HELP, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    return add_arguments(parser)
+    return add_command(subparsers, NAME, HELP, EPILOG, add_arguments)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -18,6 +18,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from clot_fenicsx.commands import add_command, standalone_parser
 from clot_fenicsx.parameters import (
     DEFAULT_PRESET,
     PRESET_NAMES,
@@ -66,17 +67,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``params`` sub-command to ``subparsers`` (from ``add_subparsers()``)."""
-    parser = subparsers.add_parser(
-        NAME, help=HELP, description=HELP, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    return add_arguments(parser)
+    return add_command(subparsers, NAME, HELP, EPILOG, add_arguments)
 
 
 def build_parser(prog: str = "clot-fenicsx params") -> argparse.ArgumentParser:
     """A stand-alone parser of the ``params`` options (for tests and ``main``)."""
-    return add_arguments(argparse.ArgumentParser(
-        prog=prog, description=HELP, epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter))
+    return standalone_parser(prog, HELP, EPILOG, add_arguments)
 
 
 def load_parameters(args: argparse.Namespace) -> ClotParameters:
