@@ -109,19 +109,21 @@ class CoupledForms:
 
         # nonlocal driving force
         Y = model.local_driving_force(s)
-        broken = getattr(model, "broken_indicator", None)
+        breaking = getattr(model, "breaking_weight_of", None)
         Y_sat = getattr(model, "saturated_driving_force", None)
-        if broken is not None and Y_sat is not None:
+        if breaking is not None and Y_sat is not None:
             # fully damaged material (ClotModel f_res > 0): the local driving force is capped
-            # at Y_sat, beyond which d is saturated (f < f_res/10), and broken points (residual
-            # solid, no Y of their own) count as saturated; without the cap Y of a stretched
-            # crack band grows towards the 8-chain locking (Y ~ 1e3-1e4) and dominates the
-            # residual without changing any d
-            # (a conditional that keeps a NaN Y: Y is NaN beyond the compaction point or the
-            # locking stretch, and that NaN is what makes the line search back out; min_value
-            # would return Y_sat)
+            # at Y_sat, beyond which d is saturated (f < f_res/10), and breaking points hand
+            # it over to Y_sat with the breaking weight w of their energy (w = 1: broken,
+            # residual solid, no Y of their own); without the cap Y of a stretched crack band
+            # grows towards the 8-chain locking (Y ~ 1e3-1e4) and dominates the residual
+            # without changing any d
+            # (conditionals that keep a NaN Y where w < 1: Y is NaN beyond the compaction
+            # point or the locking stretch, and that NaN is what makes the line search back
+            # out; min_value would return Y_sat)
             capped = ufl.conditional(ufl.ge(Y, Y_sat), Y_sat, Y)
-            Y = ufl.conditional(ufl.gt(broken(s), 0.5), Y_sat, capped)
+            w = breaking(s)
+            Y = ufl.conditional(ufl.ge(w, 1.0), Y_sat, (1.0 - w) * capped + w * Y_sat)
         J_cp = getattr(getattr(model, "params", None), "J_cp", None)
         if J_cp is not None:
             # feasibility guard: 0 * sqrt(J - J_cp) is 0 for J > J_cp and NaN below, so an

@@ -178,7 +178,10 @@ class ClotReturnMap:
         Kl = ufl.diff(gl, lv)
         I1e_cur = ufl.tr(F * cur["Cv_inv"] * F.T)
         Lam0e_sq = model.fibrin.swelling_stretch_sq(J) * I1e_cur / 3.0
-        self._mono = lay.evaluator(_vec(gl, Kl, Lam0e_sq))
+        # breaking weight: where it is 1 the fibrin energy is the residual solid's, which has
+        # no monomers, so lambda_fm stays as it is (``update``)
+        w_break = model.breaking_weight(cur["d"], H_TC) + 0.0 * J
+        self._mono = lay.evaluator(_vec(gl, Kl, Lam0e_sq, w_break))
         self.stats = ReturnMapStats()
 
     def _global_max(self, a) -> float:
@@ -273,13 +276,20 @@ class ClotReturnMap:
         cl = dt / p.H_fm
         sqrt_n = p.n_monomer**0.5
         it_l = 0
-        active = H_unf > 0.5
+        unfolding = H_unf > 0.5
         for it_l in range(1, self.max_iterations + 1):
             lay.set(self._lam, (), lam)
             out = self._mono()
-            gl, Kl, Lam0e_sq = out[:, 0], out[:, 1], out[:, 2]
+            gl, Kl, Lam0e_sq, w_break = out[:, 0], out[:, 1], out[:, 2], out[:, 3]
+            # broken points (breaking weight 1) have no monomer energy: lambda_fm is frozen
+            # (and the locking bound does not apply: their chains are not evaluated)
+            frozen = w_break >= 1.0
+            active = unfolding & ~frozen
+            # lower bound: 1, and the entropic stretches below the locking stretch sqrt(n)
+            lam_lock = np.sqrt(np.maximum(Lam0_sq, Lam0e_sq)) / (0.999 * sqrt_n)
+            lower = np.where(frozen, 1.0, np.maximum(lam_lock, 1.0))
             r = np.where(active, lam - lam_n + cl * gl, lam - np.maximum(lam_n, 1.0))
-            at_bound = (lam <= 1.0) & (r > 0.0)
+            at_bound = (lam <= lower) & (r > 0.0)
             r = np.where(at_bound, 0.0, r)
             jac = np.where(active, 1.0 + cl * Kl, 1.0)
             jac = np.where(jac > 1e-12, jac, 1.0)
@@ -291,9 +301,7 @@ class ClotReturnMap:
             if size < self.tol:
                 break
             newton = lam - step
-            # keep the entropic stretches below the locking stretch sqrt(n)
-            lam_lock = np.sqrt(np.maximum(Lam0_sq, Lam0e_sq)) / (0.999 * sqrt_n)
-            lam = np.maximum(np.maximum(newton, 1.0), lam_lock)
+            lam = np.maximum(newton, lower)
             # quadratic convergence: the next correction would be ~ size^2 < tol, so stop
             # without evaluating again (unless a bound cut this step somewhere)
             if size < self._quadratic_exit and self._global_max(np.abs(lam - newton)) == 0.0:

@@ -155,3 +155,62 @@ def test_notched_strip_softens():
     assert np.all(np.diff(F[i:]) < 0.0)  # gradual, monotonic softening
     assert F[-1] < 0.5 * F[i] and u[-1] > 1.2 * u[i]
     assert np.all(np.diff(F[: i + 1]) > 0.0)
+
+
+# --- the hand-over to the residual solid (docs/fracture.md) ------------------------------------
+
+def test_breaking_weight_is_c1_from_degraded_to_broken():
+    """s(d) = 0 for f >= 2 f_res (the paper's degraded model), 1 for f <= f_res/2, monotone and
+    C1 in between: no jump of the stress when a point breaks (a jump made the residual of the
+    accepted state jump by a step-size independent amount, docs/fracture.md)."""
+    dmg = Damage.from_parameters(REGULARISED)
+    f_res, d_cri = dmg.f_res, dmg.d_cri
+    f = np.geomspace(4.0 * f_res, f_res / 4.0, 4001)
+    d = d_cri * (1.0 - f)
+    s = dmg.breaking_weight(d, 1.0)
+    assert np.all(s[f >= 2.0 * f_res] == 0.0) and np.all(s[f <= 0.5 * f_res] == 1.0)
+    assert np.all(np.diff(s) >= 0.0)
+    ds = np.diff(s) / np.diff(d)
+    # C1: the slope starts and ends at 0 and has no jump between neighbouring samples
+    assert abs(ds[0]) < 1e-12 and abs(ds[-1]) < 1e-12
+    assert np.max(np.abs(np.diff(ds))) < 0.01 * np.max(np.abs(ds))
+    # compressed fibrin with H_TC = 0 never breaks
+    assert np.all(dmg.breaking_weight(d, 0.0) == 0.0)
+
+
+def test_compaction_barrier_is_c2_where_it_switches_on():
+    """The compaction barrier kept in damaged material: 0 above J_on = (1 + J_cp)/2, C2 there,
+    non-negative, and still growing without bound towards J_cp."""
+    from clot_fenicsx.constitutive.compaction import compaction_barrier
+
+    J_cp = REGULARISED.J_cp
+    J_on = 0.5 * (1.0 + J_cp)
+    J = np.linspace(J_cp + 1e-9, 1.5, 200001)
+    X = compaction_barrier(J, J_cp)
+    assert np.all(X >= -1e-14) and np.all(X[J >= J_on] == 0.0)
+    h = 1e-4
+    for side in (-1.0, 1.0):
+        j = J_on + side * 1e-3
+        d2 = (compaction_barrier(j + h, J_cp) - 2 * compaction_barrier(j, J_cp)
+              + compaction_barrier(j - h, J_cp)) / h**2
+        assert abs(d2) < 0.1  # the old barrier (xi switched on at J = 1) jumped by xi''(1) = 0.84
+    assert compaction_barrier(J_cp + 1e-9, J_cp) > 5.0 * compaction_barrier(J_cp + 0.05, J_cp)
+
+
+def test_stress_is_continuous_through_breaking(point):
+    """At a fixed stretch, the stress goes from the paper's degraded stress (f = 2 f_res) to the
+    residual solid's (f = f_res/2) continuously in d: the largest change between neighbouring
+    damage values shrinks with their spacing (a jump would not)."""
+    p = REGULARISED
+    F = np.diag([1.6, 1.0 / 1.6, 1.0])
+
+    def max_jump(n):
+        f = np.geomspace(2.5 * p.f_res, 0.4 * p.f_res, n)
+        P = np.array([point(F, p.d_cri * (1.0 - fi))[2][0, 0] for fi in f])
+        return np.max(np.abs(np.diff(P))), P
+
+    coarse, P = max_jump(21)
+    fine, _ = max_jump(81)
+    assert fine < 0.35 * coarse
+    # the ends: the degraded 8-chain stress and the residual solid (both positive in tension)
+    assert P[0] > P[-1] > 0.0

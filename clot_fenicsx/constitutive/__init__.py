@@ -15,16 +15,20 @@ a barrier in damaged material (with f -> 0 the paper's barrier vanishes, and a N
 crosses it: the stress of xi is finite again below J_cp, only the energy is NaN). X does
 not drive damage (Y^i lacks its contribution), and intact points (f = 1) are unchanged.
 
-At *broken* points (``f_res`` > 0 and f^fib < f_res, see ``damage.py``) W is replaced by a
-residual solid (``residual_energy``) with f_res times the intact initial moduli, whose stress
-saturates at large stretch, plus the intact equilibrium compaction barriers, with
-mu_0 = n^fib n_0S mu^fib + n^m mu^m and
-lambda_0 = n^fib lambda_l^fib + n^m lambda_l^m (of the order of the intact initial moduli);
-the fibrin and cell energies are then evaluated at the undeformed invariants
-(I1 = I1e = 3, J = Je = 1) and multiplied by 0, so that the 8-chain locking singularity of a
-fully opened crack is never evaluated. Whether a point is broken
-is decided by ``MaterialState.d_switch`` (the committed damage in the finite-element forms,
-so the switch is fixed during a Newton solve), else by d.
+With ``f_res`` > 0, damaged points hand their energy over to a residual solid
+(``residual_energy``) with f_res times the intact initial moduli, whose stress saturates at
+large stretch, plus the intact equilibrium compaction barriers,
+
+    W = (1 - s) W_paper + s W_res,   s = ``breaking_weight``(d) in [0, 1],
+
+s = 0 while f^fib >= 2 f_res, 1 once f^fib <= f_res/2 (*broken*), C1 in between, so that the
+stress is a smooth function of d (hence of the Newton unknowns, d being implicit in Ybar);
+mu_0 = n^fib n_0S mu^fib + n^m mu^m and lambda_0 = n^fib lambda_l^fib + n^m lambda_l^m
+(of the order of the intact initial moduli). At points broken in the *committed* state
+(``MaterialState.d_switch``, fixed during a Newton solve) the fibrin and cell energies are
+evaluated at the undeformed invariants (I1 = I1e = 3, J = Je = 1) and multiplied by 0, so
+that the 8-chain locking singularity of a fully opened crack is never evaluated
+(docs/fracture.md).
 
 The nonlocal energy (equ:free_energy_nonlocal) is proportional to h = 1e-10 and its stress
 contribution (equ:nonlocal_stress_specific) is dropped (MODEL-NOTES item 15); the Ybar
@@ -52,7 +56,7 @@ import ufl
 
 from .backend import ufl_backend
 from .cells import BloodCells
-from .compaction import compaction_lame, compaction_xi
+from .compaction import compaction_barrier, compaction_lame
 from .damage import Damage
 from .fibrin import FibrinNetwork
 from .neo_hookean import NeoHookeanSolid
@@ -167,9 +171,10 @@ class ClotModel:
     # ---- compaction barriers (degrade_compaction = False keeps them intact) -------------
     @staticmethod
     def _xi_c(J, J_cp):
-        """The compression branch of xi: xi(J) for J < 1, else 0 (C1 at J = 1: xi(1) =
-        xi'(1) = 0). Only this barrier is kept intact; swelling meets the damaged model."""
-        return ufl.conditional(ufl.lt(J, 1.0), compaction_xi(J, J_cp, ufl_backend()), 0.0)
+        """The compaction barrier kept intact in damaged material: ``compaction_barrier``, xi
+        minus its Taylor polynomial at J_on = (1 + J_cp)/2 for J < J_on, else 0 (C2 at J_on,
+        infinite at J_cp). Swelling and mild compression meet the damaged model."""
+        return compaction_barrier(J, J_cp, ufl_backend())
 
     def _barrier_eq(self, J, H_TCA):
         """n^fib H_TCA lambda_cp xi(J) + n^m lambda_cp^m xi(J): the compaction terms of the
@@ -186,7 +191,8 @@ class ClotModel:
     # ---- broken points (f_res > 0): the constituents' energies at safe (undeformed)
     # invariants, times 0; see the module docstring
     def _intact(self, d_switch, H_TC, value, undeformed):
-        """``value`` at intact points, ``undeformed`` at broken ones (no-op if f_res = 0)."""
+        """``value`` at intact points, ``undeformed`` at points broken in the committed state
+        (``d_switch``: breaking weight 1; no-op if f_res = 0)."""
         if not self.damage.has_residual:
             return value
         return self.damage.where_broken(d_switch, H_TC, undeformed, value, ufl_backend())
@@ -197,8 +203,8 @@ class ClotModel:
         m = ufl_backend()
         fb = self.fibrin
         ds = d if d_switch is None else d_switch
-        I1, J, I1e, Je = (self._intact(ds, H_TC, x, x0)
-                          for x, x0 in ((I1, 3.0), (J, 1.0), (I1e, 3.0), (Je, 1.0)))
+        I1, J, I1e, Je = (self._intact(ds, H_TC, v, v0)
+                          for v, v0 in ((I1, 3.0), (J, 1.0), (I1e, 3.0), (Je, 1.0)))
         W0 = (
             fb.equilibrium_energy(I1, J, lam_fm, m)
             + fb.nonequilibrium_energy(I1e, Je, J, lam_fm, J_cp_e, m)
@@ -217,13 +223,14 @@ class ClotModel:
         (X^e = 0 if ``degrade_compaction``); 0 at broken points."""
         m = ufl_backend()
         ds = d if d_switch is None else d_switch
-        I1e, Je, J = (self._intact(ds, H_TC, x, x0) for x, x0 in ((I1e, 3.0), (Je, 1.0), (J, 1.0)))
+        I1e, Je, J = (self._intact(ds, H_TC, v, v0)
+                      for v, v0 in ((I1e, 3.0), (Je, 1.0), (J, 1.0)))
         f = self.damage.f_fib(d, H_TC)
         W = self.n_fib * f * H_TCA * self.fibrin.nonequilibrium_energy(I1e, Je, J, lam_fm,
                                                                        J_cp_e, m)
         if not self.degrade_compaction:
             W = W + (1.0 - f) * self._barrier_neq(Je, J_cp_e, H_TCA)
-        return self._intact(ds, H_TC, W, 0.0)
+        return (1.0 - self.breaking_weight(d, H_TC)) * self._intact(ds, H_TC, W, 0.0)
 
     def cell_energy(self, I1, J, d, H_TC=1.0, d_switch=None):
         """n^m [f^m W_eq0^m + (1 - f^m) X^m] (X^m = 0 if ``degrade_compaction``); 0 at broken
@@ -231,7 +238,7 @@ class ClotModel:
         m = ufl_backend()
         c = self.cells
         ds = d if d_switch is None else d_switch
-        I1, J = (self._intact(ds, H_TC, x, x0) for x, x0 in ((I1, 3.0), (J, 1.0)))
+        I1, J = (self._intact(ds, H_TC, v, v0) for v, v0 in ((I1, 3.0), (J, 1.0)))
         f = self.damage.f_m(d)
         W = self.n_m * f * c.equilibrium_energy(I1, J, m)
         if not self.degrade_compaction:
@@ -262,14 +269,21 @@ class ClotModel:
             return None
         return 1.0 + math.log(10.0 / self.f_res) / self.damage.b_S
 
-    def broken_indicator(self, s: MaterialState):
-        """1 at broken points, 0 elsewhere (UFL); 0 if f_res = 0."""
+    def breaking_weight(self, d, H_TC):
+        """Weight s(d) in [0, 1] of the residual solid (UFL; 0 if f_res = 0): 0 while
+        f^fib >= 2 f_res, 1 once f^fib <= f_res/2, C1 in between (``Damage.breaking_weight``,
+        docs/fracture.md)."""
+        if not self.damage.has_residual:
+            return 0.0
+        return self.damage.breaking_weight(d, H_TC, ufl_backend())
+
+    def breaking_weight_of(self, s: MaterialState):
+        """``breaking_weight`` at the material point ``s`` (UFL)."""
         if not self.damage.has_residual:
             return 0.0
         I1, J, _, _, _ = self.invariants(s)
         _, H_TC, _ = self.switches(I1, J)
-        ds = s.d if s.d_switch is None else s.d_switch
-        return self.damage.where_broken(ds, H_TC, 1.0, 0.0, ufl_backend())
+        return self.breaking_weight(s.d, H_TC)
 
     def energy(self, s: MaterialState, I1=None, J=None, I1e=None, Je=None, d=None, lam_fm=None):
         """Total effective energy W (MPa per reference volume); invariants may be given
@@ -287,7 +301,8 @@ class ClotModel:
             self.cell_energy(I1, J, d, H_TC, ds)
         )
         if self.damage.has_residual:
-            W = W + self._intact(ds, H_TC, 0.0, self.residual_energy(I1, J, H_TCA))
+            w = self.breaking_weight(d, H_TC)
+            W = (1.0 - w) * W + w * self.residual_energy(I1, J, H_TCA)
         return W
 
     # ------------------------------------------------------------------ stresses

@@ -19,6 +19,34 @@ def compaction_xi(J, J_cp, m=NUMPY):
     return J_cp * m.ln(J) + a * (m.ln((J_cp - J) / (J * (J_cp - 1.0) - J_cp)) - m.ln(1.0 - J_cp))
 
 
+def compaction_xi_derivatives(J, J_cp, m=NUMPY):
+    """(xi'(J), xi''(J)) in closed form."""
+    a = (1.0 - J_cp) / (J_cp - 2.0)
+    g = J * (J_cp - 1.0) - J_cp
+    d1 = J_cp / J + a * (-1.0 / (J_cp - J) - (J_cp - 1.0) / g)
+    d2 = -J_cp / (J * J) + a * (-1.0 / ((J_cp - J) * (J_cp - J)) + (J_cp - 1.0) ** 2 / (g * g))
+    return d1, d2
+
+
+def compaction_barrier(J, J_cp, m=NUMPY):
+    """The barrier kept intact in damaged material (``degrade_compaction = false``):
+
+        X(J) = xi(J) - [xi(J_on) + xi'(J_on) (J - J_on) + xi''(J_on) (J - J_on)^2 / 2]
+               for J < J_on = (1 + J_cp)/2,  X(J) = 0 otherwise,
+
+    i.e. xi minus its second-order Taylor polynomial at J_on: X is C2 at J_on (no jump of the
+    tangent stiffness where it switches on), non-negative (the third derivative of xi is
+    negative) and still infinite at J_cp. Switching xi itself on at J = 1 is only C1 there:
+    the bulk stiffness of a broken point then jumps by a factor ~150 each time J crosses 1
+    (docs/fracture.md)."""
+    J_on = 0.5 * (1.0 + J_cp)
+    x_on = compaction_xi(J_on, J_cp, m)
+    d1, d2 = compaction_xi_derivatives(J_on, J_cp, m)
+    dJ = J - J_on
+    X = compaction_xi(J, J_cp, m) - (x_on + d1 * dJ + 0.5 * d2 * dJ * dJ)
+    return m.where_lt(J, J_on, X, 0.0 * J)
+
+
 def compaction_lame(lambda_l, J_cp):
     return lambda_l / (1.0 + J_cp * (1.0 + J_cp * J_cp / (1.0 - J_cp)))
 

@@ -21,12 +21,17 @@ past the peak force"); both are off with ``tau_d = 0`` and ``f_res = 0`` (the de
   damage rate, so that a snap-back of the rate-independent equilibrium path (no solution
   beyond a limit point under displacement control) becomes a fast but resolvable transient,
   and it scales the softening part of the Newton tangent by dt/(tau_d + dt).
-* ``f_res`` > 0: a material point whose damage function has dropped below f_res (loaded
-  fibrin: f^fib = f^m = 1 - d/d_cri < f_res) is *broken*: the paper's law only approaches
-  d_cri asymptotically, so such points keep a fraction f < f_res of chains stretched towards
-  the 8-chain locking stretch by the crack opening, i.e. a vanishing but singular
-  stiffness. Broken points carry a soft residual solid with f_res times the intact moduli
-  instead (``ClotModel.residual_energy``) and count as saturated in the nonlocal equation.
+* ``f_res`` > 0: a material point whose damage function has dropped to about f_res (loaded
+  fibrin: f^fib = f^m = 1 - d/d_cri) is *breaking*: the paper's law only approaches
+  d_cri asymptotically, so such points keep a fraction f of chains stretched towards the
+  8-chain locking stretch by the crack opening, i.e. a vanishing but singular stiffness.
+  Their energy is handed over to a soft residual solid with f_res times the intact moduli
+  (``ClotModel.residual_energy``) with the breaking weight s(d) of ``breaking_weight``
+  (0 for f >= 2 f_res, 1 for f <= f_res/2, C1 in between), and their driving force to
+  the saturated value Y_sat. The hand-over is a smooth function of d, hence of the Newton
+  unknowns: a switch by a threshold (a jump of the stress when d crosses it) makes the
+  residual jump by a step-size independent amount each time a point breaks, which no time
+  step cut-back can reduce (docs/fracture.md).
 """
 
 from __future__ import annotations
@@ -111,10 +116,27 @@ class Damage:
     def has_residual(self) -> bool:
         return self.f_res > 0.0
 
+    #: The breaking transition spans f in [f_res / BREAKING_SPAN, BREAKING_SPAN f_res].
+    BREAKING_SPAN = 2.0
+
+    def breaking_weight(self, d, H_TC, m=NUMPY):
+        """Weight s in [0, 1] of the residual solid at a point with damage d (docs/fracture.md):
+        s = 0 while f^fib = 1 - H_TC d/d_cri >= 2 f_res (the paper's degraded model), s = 1
+        once f^fib <= f_res/2 (broken), and in between the C1 smoothstep 3u^2 - 2u^3 of
+        u = ln(2 f_res/f)/ln 4, so that a point hands its stress over to the residual solid
+        gradually as its damage grows instead of in one jump."""
+        k = self.BREAKING_SPAN
+        f = m.max(self.f_fib(d, H_TC), 1e-6 * self.f_res + 0.0 * d)
+        u = m.ln(k * self.f_res / f) / math.log(k * k)
+        u = m.min(m.max(u, 0.0 * u), 1.0 + 0.0 * u)
+        return u * u * (3.0 - 2.0 * u)
+
     def where_broken(self, d, H_TC, broken_value, intact_value, m=NUMPY):
-        """``broken_value`` where the point is broken, f^fib = 1 - H_TC d/d_cri < f_res
-        (compressed fibrin with H_TC = 0 never is), else ``intact_value``."""
-        return m.where_lt(self.f_fib(d, H_TC), self.f_res, broken_value, intact_value)
+        """``broken_value`` where the point is fully broken (breaking weight 1: f^fib = 1 -
+        H_TC d/d_cri <= f_res/2; compressed fibrin with H_TC = 0 never is), else
+        ``intact_value``."""
+        return m.where_lt(self.f_fib(d, H_TC), self.f_res / self.BREAKING_SPAN,
+                          broken_value, intact_value)
 
     def interaction(self, d, m=NUMPY):
         """t(d~), d~ = d/d_cri (equ:modified_Sigmoid_1_sim_sym)."""
