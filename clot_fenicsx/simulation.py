@@ -32,6 +32,7 @@ from mpi4py import MPI
 
 from .boundary import DirichletSet, Traction, check_group
 from .constitutive import ClotModel
+from .diagnostics import failure_summary
 from .forms import CoupledForms
 from .io import FieldWriter, HistoryWriter
 from .return_map import ClotReturnMap, ReturnMapError
@@ -409,13 +410,19 @@ class Simulation:
                         its, passes = self.try_step(t + dt_try, dt_try)
                         break
                     except (SolverError, ReturnMapError) as err:
-                        self._restore()
                         cut += 1
                         if cut > st.max_cutbacks or dt_try / 2 < dt_min * (1 - 1e-12):
+                            # where and how the last iterate failed, before the roll-back
+                            where = failure_summary(self.problem)
+                            self._restore()
                             raise SimulationError(
-                                f"step {step + 1} at t = {t + dt_try:.6g} s failed after "
-                                f"{cut - 1} time-step cut-backs (dt = {dt_try:.3g} s): {err}"
+                                f"step {step + 1} at t = {t + dt_try:.6g} s (load-point "
+                                f"displacement {self._loaded_displacement(t + dt_try):.6g}) "
+                                f"failed after {cut - 1} time-step cut-backs "
+                                f"(dt = {dt_try:.3g} s): {err}; {where}. The results up to "
+                                f"t = {t:.6g} s (step {step}) are kept"
                             ) from err
+                        self._restore()
                         if self.comm.rank == 0:
                             log.warning("step %d: %s; cutting dt to %.3g", step + 1, err,
                                         dt_try / 2)

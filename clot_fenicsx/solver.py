@@ -253,6 +253,16 @@ class NonlinearSolver:
             )
         return result
 
+    def current_residual(self) -> np.ndarray:
+        """The residual the SNES sees (boundary conditions applied) at the current ``w``, as
+        a copy of the local (owned) array."""
+        self.w.vector.copy(self.x)
+        b = self.b.duplicate()
+        self._residual(None, self.x, b)
+        out = b.array.copy()
+        b.destroy()
+        return out
+
     def residual_vector(self):
         """Assemble the residual at the current ``w`` without boundary conditions (for
         reaction forces): returns a ghost-accumulated PETSc vector."""

@@ -264,3 +264,36 @@ def test_tag_boundary_names_facets_and_gives_corners_the_first_name():
     # left_half_of_bottom gets none
     assert counts == [4, 4, 4, 0]
     assert len(np.unique(tags.indices)) == len(tags.indices)
+
+
+# --- a step that cannot be solved ---------------------------------------------------------------
+
+def test_failure_message_names_step_load_and_where(mpi_tmp_path):
+    """A run that cannot go on stops with SimulationError naming step, time, load, the solver's
+    reason and where the last iterate failed (largest residual, min J, max d/d_cri), and keeps
+    what was accepted: here Newton gets one iteration per solve, so the second step fails."""
+    from clot_fenicsx.simulation import SimulationError
+
+    msh, tags, groups = tagged_rectangle(WORLD, 1.0, 1.0, 2, 2)
+    conditions = [Displacement("left", 0), Displacement("bottom", 1),
+                  Displacement("right", 0, path=[(0.0, 0.0), (1.0, 1e-9), (2.0, 0.3)])]
+    pb = CoupledProblem(msh, tags, groups, clot(), conditions, prefix="fail_",
+                        petsc_options={"snes_max_it": 1}, stagger_forcing=None)
+    sim = Simulation(pb, TimeStepping(t_end=2.0, dt=1.0, max_cutbacks=4),
+                     OutputOptions(directory=str(mpi_tmp_path), every=0))
+    with pytest.raises(SimulationError) as info:
+        sim.run()
+    msg = str(info.value)
+    import re
+
+    m = re.search(r"step 2 at t = ([0-9.e+-]+) s \(load-point displacement ([0-9.e+-]+)\)", msg)
+    assert m, msg
+    t_fail, u_fail = float(m.group(1)), float(m.group(2))
+    assert 1.0 < t_fail <= 2.0 and u_fail == pytest.approx(0.3 * (t_fail - 1.0), rel=1e-5)
+    assert "DIVERGED_MAX_IT" in msg and "largest residual: " in msg and " at (" in msg
+    assert "min J = " in msg and "J/J_cp = " in msg and "max d/d_cri = " in msg
+    assert "results up to t = 1 s (step 1) are kept" in msg
+    assert len(sim.records) == 1
+    if WORLD.rank == 0:
+        rows = list(csv.DictReader(open(mpi_tmp_path / "history.csv")))
+        assert len(rows) == 1 and float(rows[0]["t"]) == 1.0

@@ -196,6 +196,10 @@ class CaseResult:
             "h_max_mm": self.h_max,
             "last_displacement_mm": float(self.curve["u"][-1]) if len(self.curve["u"]) else 0.0,
             "max_damage": float(np.max(self.curve["d_max"])) if len(self.curve["d_max"]) else 0.0,
+            # how far down the softening branch the case got: last force / largest force
+            "force_end_over_max": (float(abs(self.curve["F"][-1]) / np.max(np.abs(self.curve["F"])))
+                                   if len(self.curve["F"]) and np.max(np.abs(self.curve["F"])) > 0
+                                   else None),
         }
         if self.peak is not None:
             out["peak_force_N"] = self.peak.force
@@ -299,7 +303,7 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
     except _Stop:
         status = "stopped after the peak"
     except SimulationError as err:
-        status, failure = "solver failed", str(err)[:600]
+        status, failure = "solver failed", str(err)[:1500]
         if comm.rank == 0:
             log.warning("case %s: %s", case.name, failure[:300])
     finally:
@@ -351,6 +355,7 @@ def _write_curve(path: Path, arrays: dict) -> None:
 #: keys of CaseResult.summary() that are not case metadata
 _SUMMARY_KEYS = {"label", "status", "failure", "steps", "wall_time_s", "cpu_time_s", "cells",
                  "dofs", "h_min_mm", "h_max_mm", "last_displacement_mm", "max_damage",
+                 "force_end_over_max",
                  "peak_force_N", "critical_displacement_mm", "peak_passed", "drop_after_peak",
                  "parameters"}
 
