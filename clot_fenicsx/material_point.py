@@ -1,4 +1,5 @@
-r"""Homogeneous material-point driver: plane-strain uniaxial tension of the clot model.
+r"""Homogeneous material-point driver: plane-strain uniaxial tension and compression, and
+drained confined and biaxial compression, of the clot model.
 
 The driver evaluates **the same compiled UFL expressions as the finite-element solver**
 (:class:`~clot_fenicsx.constitutive.ClotModel` for stress and driving forces,
@@ -13,7 +14,9 @@ lambda(t) = 1 + R t from rest, with
 * ``undrained``: J = 1, lambda2 = 1/lambda; the pore pressure makes the lateral total stress
   vanish, p = T_E,22, and T11 = T_E,11 - p;
 * ``drained``: p = 0 and lambda2 solves T_E,22(lambda2) = 0 (safeguarded secant, every trial
-  from the committed state); J = lambda lambda2, T11 = T_E,11.
+  from the committed state); J = lambda lambda2, T11 = T_E,11;
+* ``confined`` (oedometric) F = diag(lambda, 1, 1) and ``biaxial`` F = diag(lambda, lambda, 1),
+  drained (p = 0): volumetric compression for lambda < 1 (docs/model.md, "Compression").
 
 The first Piola stress is P11 = J T11 / lambda = lambda2 T11. Stresses in MPa.
 
@@ -59,8 +62,10 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-#: Load cases of the driver.
-CASES = ("undrained", "drained")
+#: Load cases of the driver: plane-strain uniaxial (undrained, drained) and the volumetric
+#: drained cases confined (oedometric, F = diag(lambda, 1, 1)) and biaxial
+#: (F = diag(lambda, lambda, 1)), both with p = 0.
+CASES = ("undrained", "drained", "confined", "biaxial")
 
 #: Columns of the CSV file (stresses in MPa, time in s).
 CSV_COLUMNS = ("t", "lam", "lam2", "J", "T11", "P11", "lambda_fm", "d", "Y_eqv")
@@ -108,6 +113,9 @@ class PointValues:
     W_neq: float  # W_neq with the current Cv^{-1}, MPa
     lam_fm: float
     d: float
+    H_TCA: float = 1.0  # switches at the converged iterate (docs/model.md, "Compression")
+    H_TC: float = 1.0
+    H_unfold: float = 1.0
     stagger_iterations: int = 0
 
 
@@ -148,7 +156,7 @@ class MaterialPoint:
         Y_fib, Y_m, Y_eqv = m.driving_forces(s)
         dW_dlam, _ = m.monomer_driving_force(s)
         I1, J, _, _, _ = m.invariants(s)
-        H_TCA, H_TC, _ = m.switches(I1, J)
+        H_TCA, H_TC, H_unf = m.switches(I1, J, self.F)
 
         def w_neq(Cv_inv):
             st = MaterialState(self.F, Cv_inv, s.lam_fm, s.d, s.J_cp_e)
@@ -159,7 +167,7 @@ class MaterialPoint:
         self._Y = self.layout.evaluator(ufl.as_vector([Y_eqv]))
         self._out = self.layout.evaluator(_vec(
             m.effective_cauchy(s), Y_eqv, Y_fib, Y_m, dW_dlam,
-            w_neq(com["Cv_inv"]), w_neq(cur["Cv_inv"]), s.lam_fm, s.d))
+            w_neq(com["Cv_inv"]), w_neq(cur["Cv_inv"]), s.lam_fm, s.d, H_TCA, H_TC, H_unf))
 
     # ------------------------------------------------------------------ state
     def set_F(self, F) -> None:
@@ -216,13 +224,19 @@ class MaterialPoint:
         vals = PointValues(
             T_E=out[0:9].reshape(3, 3).copy(), Y_eqv=float(out[9]), Y_fib=float(out[10]),
             Y_m=float(out[11]), dW_dlam=float(out[12]), W_neq_trial=float(out[13]),
-            W_neq=float(out[14]), lam_fm=float(out[15]), d=float(out[16]), stagger_iterations=k)
+            W_neq=float(out[14]), lam_fm=float(out[15]), d=float(out[16]),
+            H_TCA=float(out[17]), H_TC=float(out[18]), H_unfold=float(out[19]),
+            stagger_iterations=k)
         if not np.all(np.isfinite(vals.T_E)):
             raise MaterialPointError(f"stress is not finite at F = {np.diag(F)}")
         return vals
 
     def uniaxial(self, lam: float, case: str, dt: float, lam2_guess: float | None = None):
-        """Solve the plane-strain uniaxial step to stretch ``lam``; returns (lam2, p, values)."""
+        """Solve the step of load case ``case`` to stretch ``lam``; returns (lam2, p, values)."""
+        if case == "confined":
+            return 1.0, 0.0, self.solve(np.diag([lam, 1.0, 1.0]), dt)
+        if case == "biaxial":
+            return lam, 0.0, self.solve(np.diag([lam, lam, 1.0]), dt)
         if case == "undrained":
             lam2 = 1.0 / lam
             vals = self.solve(np.diag([lam, lam2, 1.0]), dt)
@@ -311,7 +325,7 @@ def run_history(params, case: str, times: Sequence[float], stretches: Sequence[f
     mp.reset()
     n = times.size
     rec = {k: np.zeros(n) for k in CSV_COLUMNS + ("p", "Y_fib", "Y_m", "D_visc", "D_mono",
-                                                   "D_dam")}
+                                                   "D_dam", "H_TCA", "H_TC", "H_unfold")}
     rec["T_E"] = np.zeros((n, 3, 3))
     rec["stagger"] = np.zeros(n, dtype=int)
     lam2_prev = 1.0
@@ -341,6 +355,7 @@ def run_history(params, case: str, times: Sequence[float], stretches: Sequence[f
         rec["D_mono"][k] = -v.dW_dlam * (v.lam_fm - lam_n)
         rec["D_dam"][k] = (v.Y_fib + v.Y_m) * (v.d - d_n)
         rec["stagger"][k] = v.stagger_iterations
+        rec["H_TCA"][k], rec["H_TC"][k], rec["H_unfold"][k] = v.H_TCA, v.H_TC, v.H_unfold
         mp.commit()
         lam2_prev, t_prev = lam2, times[k]
     return rec
@@ -349,8 +364,8 @@ def run_history(params, case: str, times: Sequence[float], stretches: Sequence[f
 def run_uniaxial(params, case: str, stretch_rate: float, stretch_max: float,
                  steps: int | None = None, *, t_end: float | None = None,
                  point: MaterialPoint | None = None, tol: float = 1e-10) -> dict:
-    """Uniaxial plane-strain tension at dlambda/dt = ``stretch_rate`` (1/s) from rest to
-    ``stretch_max`` in ``steps`` equal steps (default: :func:`default_steps`).
+    """Load case ``case`` at |dlambda/dt| = ``stretch_rate`` (1/s) from rest to ``stretch_max``
+    (> 1: tension, < 1: compression) in ``steps`` equal steps (default: :func:`default_steps`).
 
     With ``stretch_rate = 0`` the point stays at lambda = 1 for ``t_end`` seconds (a rest test).
     Returns the dict of :func:`run_history` (``steps + 1`` rows, row 0 the rest state).
@@ -363,13 +378,14 @@ def run_uniaxial(params, case: str, stretch_rate: float, stretch_max: float,
         steps = steps or 10
         times = np.linspace(0.0, t_end, steps + 1)
         return run_history(params, case, times, np.ones_like(times), point=point, tol=tol)
-    if not stretch_max > 1.0:
-        raise ValueError(f"stretch_max = {stretch_max!r} must be > 1 (tension)")
+    if not (math.isfinite(stretch_max) and stretch_max > 0.0 and stretch_max != 1.0):
+        raise ValueError(f"stretch_max = {stretch_max!r} must be > 1 (tension) or in (0, 1) "
+                         "(compression)")
     steps = default_steps(stretch_max) if steps is None else int(steps)
     if steps < 1:
         raise ValueError(f"steps = {steps!r} must be >= 1")
     stretches = np.linspace(1.0, stretch_max, steps + 1)
-    times = (stretches - 1.0) / stretch_rate
+    times = np.abs(stretches - 1.0) / stretch_rate
     return run_history(params, case, times, stretches, point=point, tol=tol)
 
 

@@ -69,6 +69,11 @@ J_CP_TOLERANCE = 1e-12
 #: Allowed values of the ``swelling`` option (MODEL-NOTES item 3).
 SWELLING_CHOICES = ("reference", "current")
 
+#: Allowed values of the ``switch_stretch`` option: the fibre stretch Lambda_0 that the
+#: compression switches H, H_TC^fib and H_TCA compare with 1 and Lambda_cri (MODEL-NOTES
+#: items 4, 9, 17; docs/model.md, "Compression").
+SWITCH_STRETCH_CHOICES = ("as_formed", "dry", "principal")
+
 #: Overrides that switch on the numerical regularisation of failure for fracture runs past
 #: the peak force (docs/parameters.md, "Loading past the peak force"):
 #: ``preset("middle").with_overrides(FRACTURE_REGULARISATION)``.
@@ -300,6 +305,15 @@ class ClotParameters:
         "λ_sw = (n^S)^(-1/3) at n_0S ('reference', energy-consistent) "
         "or at the current n^S = n_0S/J ('current')",
         "MODEL-NOTES item 3", "options", SWELLING_CHOICES)
+    switch_stretch: str = _param(
+        "as_formed", "Λ_0 (switches)", "-",
+        "fibre stretch of the compression switches H, H_TC, H_TCA: 'as_formed' = 8-chain "
+        "stretch (λ_sw/λ_sw0) √(I1/3) from the stress-free state; 'dry' = λ_sw √(I1/3) = r/r_0 "
+        "from the dry length (never < 1 with swelling = 'reference'); 'principal' = affine "
+        "fibres along the principal stretches (compressed when none exceeds 1, buckled below "
+        "Λ_cri)",
+        "equ:stretch_fibrin; Fig. 6; MODEL-NOTES items 4, 9, 17; docs/model.md", "options",
+        SWITCH_STRETCH_CHOICES)
     evolving_regularization: bool = _param(
         True, "c_d", "-",
         "c_d = c_d0 t(d̃) if true (equ:evolving_regularization_para), constant c_d0 if false",

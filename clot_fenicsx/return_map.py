@@ -148,7 +148,7 @@ class ClotReturnMap:
 
         I1 = ufl.tr(F.T * F)
         J = ufl.det(F)
-        H_TCA, H_TC, H_unf = model.switches(I1, J)
+        H_TCA, H_TC, H_unf = model.switches(I1, J, F)
         Lam0_sq = model.fibrin.rigid_stretch_sq(I1, J)
         J_cp_e = model.n_0S * ufl.sqrt(ufl.det(com["Cv_inv"]))
         d_new = model.damage_from_driving_force(Ybar, com["d"], dt=dt)

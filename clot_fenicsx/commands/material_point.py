@@ -1,4 +1,4 @@
-"""``clot-fenicsx material-point``: homogeneous plane-strain uniaxial tension of the model.
+"""``clot-fenicsx material-point``: homogeneous tension or compression at one material point.
 
 ::
 
@@ -25,7 +25,7 @@ from clot_fenicsx.parameters import DEFAULT_PRESET, PRESET_NAMES, ParameterError
 __all__ = ["add_arguments", "register", "run"]
 
 NAME = "material-point"
-HELP = "homogeneous plane-strain uniaxial tension at one material point (CSV, plot)"
+HELP = "homogeneous plane-strain tension or compression at one material point (CSV, plot)"
 EPILOG = """\
 undrained: J = 1, lambda2 = 1/lambda, pore pressure p = T_E,22 (lateral total stress 0);
 drained:   p = 0, lambda2 such that T_E,22 = 0.
@@ -52,8 +52,9 @@ def _positive_float(text: str) -> float:
 
 def _stretch_max(text: str) -> float:
     value = _positive_float(text)
-    if not value > 1.0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 1 (tension)")
+    if value == 1.0:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be > 1 (tension) or in (0, 1) (compression)")
     return value
 
 
@@ -78,13 +79,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         help="flat TOML parameter file (as written by 'clot-fenicsx params --out')")
     parser.add_argument(
         "--case", choices=CASES, default="undrained",
-        help="undrained (J = 1) or drained (p = 0); default undrained")
+        help="undrained (J = 1) or drained (p = 0) plane-strain uniaxial; confined "
+             "diag(lambda, 1, 1) or biaxial diag(lambda, lambda, 1), drained; default undrained")
     parser.add_argument(
         "--stretch-rate", type=_positive_float, required=True, metavar="R",
         help="stretch rate dlambda/dt (1/s)")
     parser.add_argument(
         "--stretch-max", type=_stretch_max, required=True, metavar="L",
-        help="final stretch lambda (> 1)")
+        help="final stretch lambda (> 1 tension, < 1 compression)")
     parser.add_argument(
         "--steps", type=_positive_int, default=None, metavar="N",
         help=f"number of time steps (default: stretch increment {DEFAULT_STRETCH_INCREMENT} "
@@ -150,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
 
             origin = args.preset or DEFAULT_PRESET
             plot_uniaxial(res, args.plot, title=(
-                f"{args.case} plane-strain uniaxial tension, {origin} fibrin "
+                f"{args.case} plane-strain, {origin} fibrin "
                 f"(n_fib = {params.n_fib:g}), dλ/dt = {args.stretch_rate:g} 1/s"))
             print(f"# plot written to {args.plot}")
     except OSError as exc:

@@ -155,14 +155,16 @@ class ClotModel:
         return I1, J, I1e, Je, Be
 
     # ------------------------------------------------------------------ energy
-    def switches(self, I1, J):
-        m = ufl_backend()
-        Lam0_sq = self.fibrin.rigid_stretch_sq(I1, J, m)
-        return (
-            self.fibrin.H_TCA(Lam0_sq, m),
-            self.fibrin.H_TC(Lam0_sq, m),
-            self.fibrin.H_unfold(Lam0_sq, m),
-        )
+    def switches(self, I1, J, F=None):
+        """(H_TCA, H_TC, H) in UFL by the ``switch_stretch`` reading (``FibrinNetwork.switches``);
+        the 'principal' reading needs the deformation gradient ``F`` (for I2 of C)."""
+        I2 = None
+        if self.fibrin.switch_stretch == "principal":
+            if F is None:
+                raise ValueError("switch_stretch = 'principal': ClotModel.switches needs F")
+            C = F.T * F
+            I2 = 0.5 * (I1 * I1 - ufl.inner(C, C))
+        return self.fibrin.switches(I1, J, I2, ufl_backend())
 
     # ---- compaction barriers (degrade_compaction = False keeps them intact) -------------
     @staticmethod
@@ -267,7 +269,7 @@ class ClotModel:
         if not self.damage.has_residual:
             return 0.0
         I1, J, _, _, _ = self.invariants(s)
-        _, H_TC, _ = self.switches(I1, J)
+        _, H_TC, _ = self.switches(I1, J, s.F)
         ds = s.d if s.d_switch is None else s.d_switch
         return self.damage.where_broken(ds, H_TC, 1.0, 0.0, ufl_backend())
 
@@ -281,7 +283,7 @@ class ClotModel:
         Je = Je_ if Je is None else Je
         d = s.d if d is None else d
         lam_fm = s.lam_fm if lam_fm is None else lam_fm
-        H_TCA, H_TC, _ = self.switches(I1_, J_)
+        H_TCA, H_TC, _ = self.switches(I1_, J_, s.F)
         ds = s.d if s.d_switch is None else s.d_switch
         W = self.fibrin_energy(I1, J, I1e, Je, lam_fm, d, s.J_cp_e, H_TCA, H_TC, ds) + (
             self.cell_energy(I1, J, d, H_TC, ds)
@@ -318,7 +320,7 @@ class ClotModel:
         """Non-equilibrium Kirchhoff stress tau = 2 Be dW/dBe = 2 W_I1e Be + Je W_Je I."""
         I1, J, I1e, Je, Be = self.invariants(s)
         I1ev, Jev = ufl.variable(I1e), ufl.variable(Je)
-        H_TCA, H_TC, _ = self.switches(I1, J)
+        H_TCA, H_TC, _ = self.switches(I1, J, s.F)
         W = self.nonequilibrium_energy(I1ev, Jev, J, s.lam_fm, s.d, s.J_cp_e, H_TCA, H_TC,
                                        s.d_switch)
         return 2.0 * ufl.diff(W, I1ev) * Be + Je * ufl.diff(W, Jev) * ufl.Identity(3)
@@ -329,7 +331,7 @@ class ClotModel:
         All 0 at broken points (the residual solid does not depend on d)."""
         I1, J, I1e, Je, _ = self.invariants(s)
         dv = ufl.variable(s.d)
-        H_TCA, H_TC, _ = self.switches(I1, J)
+        H_TCA, H_TC, _ = self.switches(I1, J, s.F)
         ds = s.d if s.d_switch is None else s.d_switch
         W_fib = self.fibrin_energy(I1, J, I1e, Je, s.lam_fm, dv, s.J_cp_e, H_TCA, H_TC, ds)
         W_m = self.cell_energy(I1, J, dv, H_TC, ds)

@@ -48,6 +48,7 @@ class FibrinNetwork:
     R_TC: float
     hbar_TC: float
     swelling: str = "reference"
+    switch_stretch: str = "as_formed"
 
     @classmethod
     def from_parameters(cls, p) -> FibrinNetwork:
@@ -64,6 +65,7 @@ class FibrinNetwork:
             R_TC=p.R_TC,
             hbar_TC=p.hbar_TC,
             swelling=p.swelling,
+            switch_stretch=p.switch_stretch,
         )
 
     # ---- stretches -------------------------------------------------------------------
@@ -86,6 +88,25 @@ class FibrinNetwork:
         return self.swelling_stretch_sq(J, m) * I1 / 3.0
 
     # ---- switches (piecewise constants, held fixed when differentiating) -------------
+    def _swelling_ratio_sq(self, J, m=NUMPY):
+        """(lambda_sw/lambda_sw0)^2: the swelling since the as-formed state (1 by default)."""
+        if self.current_swelling:
+            return J ** (2.0 / 3.0)
+        return 1.0
+
+    def switch_stretch_sq(self, I1, J, m=NUMPY):
+        """(Lambda_0)^2 compared by the switches in the 8-chain readings of ``switch_stretch``:
+        'as_formed': (lambda_sw/lambda_sw0)^2 I1/3, the rigid-monomer fibre stretch measured
+        from the stress-free as-formed state (F = I gives 1); 'dry': lambda_sw^2 I1/3 = (r/r_0)^2
+        measured from the dry length r_0 (F = I gives lambda_sw0^2 = n_0S^(-2/3) > 1)."""
+        if self.switch_stretch == "dry":
+            return self.rigid_stretch_sq(I1, J, m)
+        if self.switch_stretch == "as_formed":
+            return self._swelling_ratio_sq(J, m) * I1 / 3.0
+        raise ValueError(
+            f"switch_stretch = {self.switch_stretch!r} has no single 8-chain stretch; allowed "
+            f"here: 'as_formed', 'dry' (use switches() for 'principal')")
+
     def H_TCA(self, Lam0_sq, m=NUMPY):
         """Tension-compression asymmetry: R_TC below the buckling switch Lambda_cri."""
         return m.where_lt(Lam0_sq, self.Lambda_cri**2, self.R_TC, 1.0)
@@ -97,6 +118,51 @@ class FibrinNetwork:
     def H_unfold(self, Lam0_sq, m=NUMPY):
         """Heaviside H(Lambda_0 - 1): monomers unfold only in tension."""
         return m.where_lt(Lam0_sq, 1.0, 0.0, 1.0)
+
+    @staticmethod
+    def _all_eigenvalues_nonnegative_margin(a, B1, B2, B3, m, sign=1.0):
+        """min(e1, e2, e3) of sign (a I - B), B symmetric with invariants B1, B2, B3: all
+        eigenvalues of sign (a I - B) are >= 0 iff e1, e2, e3 >= 0 (Descartes' rule for the
+        characteristic polynomial x^3 - e1 x^2 + e2 x - e3 with real roots)."""
+        e1 = sign * (3.0 * a - B1)
+        e2 = 3.0 * a * a - 2.0 * a * B1 + B2
+        e3 = sign * (a * a * a - a * a * B1 + a * B2 - B3)
+        return m.min(m.min(e1, e2), e3)
+
+    #: tolerance of the principal-stretch tests (round-off of the invariants, e.g. the exactly
+    #: unstretched out-of-plane direction of plane strain)
+    PRINCIPAL_TOLERANCE = 1e-12
+
+    def principal_switches(self, I1, I2, J, m=NUMPY):
+        """(H_TCA, H_TC, H) of the 'principal' reading from the invariants of C (I1 = tr C,
+        I2 = (I1^2 - tr C^2)/2, J^2 = det C) and the swelling ratio: the affine fibre along a
+        principal direction has the rigid-monomer stretch lambda_i lambda_sw/lambda_sw0. The
+        network is compressed when no principal stretch exceeds 1 (no fibre is extended):
+        H = 0, H_TC = hbar_TC; compressed fibres buckle (H_TCA = R_TC) when the smallest
+        principal stretch is below Lambda_cri; otherwise all switches are 1."""
+        s2 = self._swelling_ratio_sq(J, m)
+        B1, B2, B3 = s2 * I1, s2 * s2 * I2, s2 * s2 * s2 * J * J
+        tol = -self.PRINCIPAL_TOLERANCE
+        # compressed: all eigenvalues of B <= 1, i.e. I - B positive semi-definite
+        comp = self._all_eigenvalues_nonnegative_margin(1.0, B1, B2, B3, m, 1.0)
+        # not buckled: all eigenvalues of B >= Lambda_cri^2, i.e. B - Lambda_cri^2 I PSD
+        c2 = self.Lambda_cri**2
+        unbuckled = self._all_eigenvalues_nonnegative_margin(c2, B1, B2, B3, m, -1.0)
+        H_TCA = m.where_lt(comp, tol, 1.0, m.where_lt(unbuckled, tol, self.R_TC, 1.0))
+        H_TC = m.where_lt(comp, tol, 1.0, self.hbar_TC)
+        H = m.where_lt(comp, tol, 1.0, 0.0)
+        return H_TCA, H_TC, H
+
+    def switches(self, I1, J, I2=None, m=NUMPY):
+        """(H_TCA, H_TC, H) at the invariants I1 = tr C, J = det F (and I2 of C, needed by
+        the 'principal' reading), by the ``switch_stretch`` reading (docs/model.md,
+        "Compression")."""
+        if self.switch_stretch == "principal":
+            if I2 is None:
+                raise ValueError("switch_stretch = 'principal' needs the invariant I2 of C")
+            return self.principal_switches(I1, I2, J, m)
+        Lam0_sq = self.switch_stretch_sq(I1, J, m)
+        return self.H_TCA(Lam0_sq, m), self.H_TC(Lam0_sq, m), self.H_unfold(Lam0_sq, m)
 
     # ---- energies --------------------------------------------------------------------
     def _reference_chain(self, lam_fm, m):
@@ -128,17 +194,40 @@ class FibrinNetwork:
             + fibrin_volumetric(J, self.J_cp, self.lambda_l, m)
         )
 
+    def _swollen_reference_chain(self, J, lam_fm, m):
+        """chi and z/(n_0S mu) of the undeformed-state stretch Lambda_0 = lambda_sw/lambda_fm at
+        the *current* swelling stretch lambda_sw(J) (the non-equilibrium branch of the
+        'current' reading, see ``nonequilibrium_energy``)."""
+        Lam_sw = self.lambda_sw0 * J ** (1.0 / 3.0) / lam_fm
+        chi_sw, beta_sw = chain_entropy_term(Lam_sw, self.n_monomer, m)
+        return chi_sw, (self.n_monomer**0.5) * beta_sw * Lam_sw / 3.0
+
     def nonequilibrium_energy(self, I1e, Je, J, lam_fm, J_cp_e, m=NUMPY):
         """W_neq0^fib(I1e, Je, lambda_fm; J_cp^e), MPa per reference volume.
 
-        J enters only through the swelling stretch of the "current" reading.
+        J enters only through the swelling stretch of the "current" reading. There the
+        reference chain chi(Lambda_0) and the zero-stress coefficient z_e are those of the
+        undeformed-state stretch Lambda_0 = lambda_sw(J)/lambda_fm at the *current* swelling
+        (the paper's definition of Lambda_0 after equ:PDF_equilibrium, with lambda_sw of
+        equ:swelling_stretch), so that Be = I is stress-free at every J: the intermediate
+        configuration is the natural state of the Maxwell branch, and viscous flow relaxes
+        the overstress only. With the reference chain fixed at lambda_sw0 instead, Be = I
+        carries the isotropic stress (n_0S mu_e sqrt(n)/3)(beta Lambda - beta_0 Lambda_00) for
+        J != 1, which the flow relaxes by a volumetric viscous strain: in sustained
+        compression J_v falls below J and then below n_0S, J_cp^e = n_0S/J_v > 1 and xi^e
+        is undefined (docs/model.md, "Compression").
         """
         chi, _ = chain_entropy_term(self._entropic_stretch(I1e, J, lam_fm, m), self.n_monomer, m)
-        chi00, z_unit = self._reference_chain(lam_fm, m)
+        if self.current_swelling:
+            chi0, z_unit = self._swollen_reference_chain(J, lam_fm, m)
+            log_term = m.ln(Je)
+        else:
+            chi0, z_unit = self._reference_chain(lam_fm, m)
+            log_term = self._zero_stress_log(Je, J, m)
         c = self.n_0S * self.mu_e
         return (
-            c * (chi - chi00)
-            - c * z_unit * self._zero_stress_log(Je, J, m)
+            c * (chi - chi0)
+            - c * z_unit * log_term
             + fibrin_volumetric(Je, J_cp_e, self.lambda_l_e, m)
         )
 
