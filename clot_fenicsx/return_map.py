@@ -265,6 +265,15 @@ class ClotReturnMap:
         self._eps_correction = eps - eps_tr
         # Cv^{-1} = F^{-1} Be F^{-T},  Be = Q diag(exp(2 eps)) Q^T
         Cv_inv = _congruence(Finv, Q, np.exp(2.0 * eps))
+        # the intermediate configuration must lie above the compaction point, J_v > n_0S
+        # (J_cp^e = n_0S/J_v < 1, else xi^e is undefined): reject, never store, such a state
+        J_v = 1.0 / np.sqrt(np.linalg.det(Cv_inv))
+        if self._global_max(np.array([np.max(self.model.n_0S / J_v, initial=0.0)])) >= 1.0:
+            worst = float(np.min(J_v)) if J_v.size else float("nan")
+            raise ReturnMapError(
+                f"viscous volume change J_v = {worst:.6g} <= n_0S = {self.model.n_0S:g}: the "
+                f"intermediate configuration is beyond the compaction point "
+                f"(J_cp^e = n_0S/J_v >= 1)")
         st.set("Cv_inv", Cv_inv)
 
         # --- monomer stretch (backward Euler) ---

@@ -47,6 +47,23 @@ def lambda_cp_printed(lam_l, J_cp):
     return lam_l / (1.0 + J_cp * (1.0 + J_cp**2 / (1.0 - J_cp)))
 
 
+def switches_reference(p, F):
+    """(H_TCA, H_TC, H) of the ``switch_stretch`` reading, written independently of the
+    package from the principal stretches (numpy eigenvalues; docs/model.md, "Compression")."""
+    J = np.linalg.det(F)
+    c = np.linalg.eigvalsh(F.T @ F)  # squared principal stretches
+    ratio = J ** (2.0 / 3.0) if p.swelling == "current" else 1.0  # (lambda_sw/lambda_sw0)^2
+    if p.switch_stretch == "principal":
+        compressed = ratio * c.max() <= 1.0 + 1e-12
+        buckled = compressed and ratio * c.min() < p.Lambda_cri**2
+        return (p.R_TC if buckled else 1.0, p.hbar_TC if compressed else 1.0,
+                0.0 if compressed else 1.0)
+    lam_sw_sq = p.n_0S ** (-2.0 / 3.0) * ratio
+    Lam0_sq = (lam_sw_sq if p.switch_stretch == "dry" else ratio) * c.sum() / 3.0
+    return (p.R_TC if Lam0_sq < p.Lambda_cri**2 else 1.0,
+            p.hbar_TC if Lam0_sq < 1.0 else 1.0, 0.0 if Lam0_sq < 1.0 else 1.0)
+
+
 def printed_cauchy(p, F, Cv_inv, lam_fm, d):
     """T_E = T_eq^fib + T_neq^fib + T_eq^m as printed: equ:effective_solid_stress_eq,
     equ:effective_solid_stress_neq and equ:Cauchy_effective_PG_comp, with the readings of
@@ -61,9 +78,7 @@ def printed_cauchy(p, F, Cv_inv, lam_fm, d):
     Je = math.sqrt(np.linalg.det(Be))
     J_cp_e = n0S * math.sqrt(np.linalg.det(Cv_inv))  # n_0S / J_v
     lam_sw = n0S ** (-1.0 / 3.0)
-    Lam0_rigid = lam_sw * math.sqrt(I1 / 3.0)  # MODEL-NOTES item 4 (switches)
-    H_TCA = 1.0 if Lam0_rigid >= p.Lambda_cri else p.R_TC
-    H_TC = 1.0 if Lam0_rigid >= 1.0 else p.hbar_TC
+    H_TCA, H_TC, _ = switches_reference(p, F)  # MODEL-NOTES items 4, 5, 9, 17
     f_fib = 1.0 - H_TC * d / p.d_cri
     f_m = 1.0 - d / p.d_cri
     Lam = lam_sw * math.sqrt(I1 / 3.0) / lam_fm  # equ:decomposition_stretch_specific
@@ -270,10 +285,29 @@ def test_stress_is_derivative_of_energy(middle, current_swelling, which):
 
 def test_stress_matches_printed_formulas(middle):
     """AD stress = the paper's printed equ:effective_solid_stress_eq + _neq +
-    equ:Cauchy_effective_PG_comp (default swelling reading), to 1e-6 relative."""
+    equ:Cauchy_effective_PG_comp (default swelling reading), to 1e-6 relative; the random
+    states include compressed ones (I1 < 3: H_TC = hbar_TC = 0, so f^fib = 1)."""
     p = middle.params
-    for F, Cv, lam, d in random_states(8, seed=5):
+    states = random_states(8, seed=5)
+    assert any(np.trace(F.T @ F) < 3.0 for F, *_ in states)
+    for F, Cv, lam, d in states:
         T = middle(F, Cv, lam, d)["T"]
+        assert rel_err(T, printed_cauchy(p, F, Cv, lam, d)) < 1e-6
+
+
+@pytest.mark.parametrize("reading", ["dry", "principal"])
+def test_stress_matches_printed_formulas_other_readings(reading):
+    """The same with the switch readings 'dry' and 'principal' (switches from numpy
+    eigenvalues), at random states and at compressed ones (volumetric, plane strain,
+    oedometric below Lambda_cri)."""
+    p = preset("middle").replace(switch_stretch=reading)
+    ev = PointExpressions(p)
+    states = random_states(6, seed=11) + [
+        (np.diag([0.8, 0.85, 1.0]), np.eye(3), 1.0, 0.3),
+        (np.diag([0.58, 1.0, 1.0]), np.eye(3), 1.0, 0.3),
+        (0.85 * np.eye(3), np.diag([1.05, 1.05, 1.1]), 1.02, 0.2)]
+    for F, Cv, lam, d in states:
+        T = ev(F, Cv, lam, d)["T"]
         assert rel_err(T, printed_cauchy(p, F, Cv, lam, d)) < 1e-6
 
 
@@ -354,14 +388,15 @@ def test_permeability_ufl(each_preset):
 
 
 # ------------------------------------------------------------------ switches
-def test_fibres_never_compressed_in_default_reading():
-    """With lambda_sw at n_0S (default), Lambda_0^2 = n_0S^(-2/3) I1/3 >= (J/n_0S)^(2/3) > 1
-    for every admissible J > J_cp = n_0S (I1/3 >= J^(2/3)): H = H_TC = H_TCA = 1 always, so
-    R_TC, Lambda_cri and hbar_TC have no effect (MODEL-NOTES items 4, 5, 9); they act only
-    with swelling = 'current' (see test_return_map)."""
+def test_fibres_never_compressed_in_dry_reading():
+    """With Lambda_0 = lambda_sw sqrt(I1/3) (switch_stretch = 'dry', the former default) and
+    lambda_sw at n_0S, Lambda_0^2 = n_0S^(-2/3) I1/3 >= (J/n_0S)^(2/3) > 1 for every
+    admissible J > J_cp = n_0S (I1/3 >= J^(2/3)): H = H_TC = H_TCA = 1 always, so R_TC,
+    Lambda_cri and hbar_TC have no effect (MODEL-NOTES items 4, 5, 9, 17); they act only
+    with swelling = 'current' (see test_return_map) or another reading (test_compression)."""
     from clot_fenicsx.constitutive import FibrinNetwork
 
-    p = preset("middle")
+    p = preset("middle").replace(switch_stretch="dry")
     fb = FibrinNetwork.from_parameters(p)
     rng = np.random.default_rng(1)
     Fs = np.eye(3) + 0.5 * rng.standard_normal((20000, 3, 3))
@@ -370,8 +405,8 @@ def test_fibres_never_compressed_in_default_reading():
     I1 = np.einsum("nij,nij->n", Fs, Fs)
     Lam0_sq = fb.rigid_stretch_sq(I1, J)
     assert Fs.shape[0] > 5000 and np.all(Lam0_sq > 1.0)
-    assert np.all(fb.H_unfold(Lam0_sq) == 1.0) and np.all(fb.H_TC(Lam0_sq) == 1.0)
-    assert np.all(fb.H_TCA(Lam0_sq) == 1.0)
+    assert np.array_equal(Lam0_sq, fb.switch_stretch_sq(I1, J))
+    assert all(np.all(H == 1.0) for H in fb.switches(I1, J))
     # the infimum, isotropic compaction to J = J_cp, is exactly 1
     assert float(fb.rigid_stretch_sq(3 * p.J_cp ** (2 / 3), p.J_cp)) == pytest.approx(1.0)
     # with the current swelling the switches are reachable: F = diag(0.8, 0.8, 1)
