@@ -134,8 +134,9 @@ def test_volumetric_compression_does_not_damage_fibrin(point, case, lam_end, rea
     monomers unfold only in tension: in drained volumetric compression to J = 0.54 / 0.53
     (J_cp = 0.526) the fibrin neither damages nor drives damage (Y^fib = 0), lambda_fm stays 1,
     the blood cells still drive damage (Y^m > 0, below their threshold here). With
-    hbar_TC = 1 the same history damages (the switch acts); with the former reading 'dry' it
-    damages as well (d > 0.3)."""
+    hbar_TC = 1 the same history damages (the switch acts; less with 'principal', whose
+    buckled fibrin below Lambda_cri stores R_TC times the energy); with the former reading
+    'dry' it damages as well (d > 0.3)."""
     p = preset("middle").replace(switch_stretch=reading)
     r = compress(point, p, case, lam_end)
     assert r["J"][-1] < 0.55
@@ -144,7 +145,7 @@ def test_volumetric_compression_does_not_damage_fibrin(point, case, lam_end, rea
     assert np.all(r["H_TC"][1:] == 0.0) and np.all(r["H_unfold"][1:] == 0.0)
     assert np.all(r["Y_m"][1:] > 0.0) and r["Y_eqv"][-1] > 0.3
     on = compress(point, p.replace(hbar_TC=1.0), case, lam_end)
-    assert on["d"][-1] > 0.3 and on["Y_fib"][-1] > 0.0
+    assert on["d"][-1] > 0.2 and on["Y_fib"][-1] > 0.0
     dry = compress(point, p.replace(switch_stretch="dry"), case, lam_end)
     assert dry["d"][-1] > 0.3 and dry["lambda_fm"][-1] > 1.0005
     assert np.all(dry["H_TC"] == 1.0)
@@ -253,3 +254,23 @@ def test_current_swelling_volumetric_compression_to_compaction(point, load):
         assert np.isfinite(v.Y_eqv) and np.all(np.isfinite(v.T_E))
         assert J < J_v < 1.0 and p.n_0S / J_v < 1.0
     assert J < 0.5275 and v.d == 0.0 and v.lam_fm == 1.0
+
+
+def test_cli_confined_compression(tmp_path):
+    """``clot-fenicsx material-point --case confined --stretch-max 0.6``: a compression ramp
+    from the command line; the CSV shows no damage and lambda_fm = 1 (default reading), and
+    with ``--set switch_stretch=dry`` damage."""
+    from clot_fenicsx.cli import main
+
+    out = {}
+    for reading in ("as_formed", "dry"):
+        path = tmp_path / f"{reading}.csv"
+        rc = main(["material-point", "--case", "confined", "--stretch-rate", "0.0025",
+                   "--stretch-max", "0.6", "--steps", "20", "--out", str(path),
+                   "--set", f"switch_stretch={reading}"])
+        assert rc == 0
+        out[reading] = np.genfromtxt(path, delimiter=",", names=True)
+    a, d = out["as_formed"], out["dry"]
+    assert a["lam"][-1] == pytest.approx(0.6) and np.allclose(a["J"], a["lam"])
+    assert np.all(a["d"] == 0.0) and np.all(a["lambda_fm"] == 1.0) and np.all(a["T11"][1:] < 0)
+    assert d["d"][-1] > 0.2 and d["lambda_fm"][-1] > 1.0

@@ -288,8 +288,10 @@ def test_stress_matches_printed_formulas(middle):
     equ:Cauchy_effective_PG_comp (default swelling reading), to 1e-6 relative; the random
     states include compressed ones (I1 < 3: H_TC = hbar_TC = 0, so f^fib = 1)."""
     p = middle.params
-    states = random_states(8, seed=5)
-    assert any(np.trace(F.T @ F) < 3.0 for F, *_ in states)
+    states = random_states(8, seed=5) + [
+        (np.diag([0.8, 0.85, 1.0]), np.eye(3), 1.0, 0.3),
+        (0.85 * np.eye(3), np.diag([1.05, 1.05, 1.1]), 1.02, 0.2)]
+    assert sum(np.trace(F.T @ F) < 3.0 for F, *_ in states) >= 2
     for F, Cv, lam, d in states:
         T = middle(F, Cv, lam, d)["T"]
         assert rel_err(T, printed_cauchy(p, F, Cv, lam, d)) < 1e-6

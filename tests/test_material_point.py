@@ -192,7 +192,8 @@ def test_cli_material_point(tmp_path, capsys):
 @pytest.mark.skip_in_parallel
 @pytest.mark.parametrize("argv", [
     ["--stretch-rate", "0", "--stretch-max", "2"],
-    ["--stretch-rate", "0.01", "--stretch-max", "0.9"],
+    ["--stretch-rate", "0.01", "--stretch-max", "1"],
+    ["--stretch-rate", "0.01", "--stretch-max", "-0.5"],
     ["--stretch-rate", "0.01", "--stretch-max", "2", "--steps", "0"],
     ["--stretch-rate", "0.01", "--stretch-max", "2", "--set", "n_fib=1.5"],
     ["--stretch-rate", "0.01", "--stretch-max", "2", "--set", "no_such=1"],

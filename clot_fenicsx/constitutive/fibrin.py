@@ -9,9 +9,13 @@ by the composition in ``constitutive/__init__.py``.
 Stretches (MODEL-NOTES item 4):
     lambda_md   = sqrt(I1/3)                 mechanical 8-chain stretch
     lambda_sw   = n_0S^(-1/3)  (default)     swelling stretch, or (n_0S/J)^(-1/3) ("current")
-    Lambda_0    = lambda_sw lambda_md        rigid-monomer fibre stretch (switches H, H_TC, H_TCA)
+    Lambda_0    = lambda_sw lambda_md        rigid-monomer fibre stretch r/r_0 (dry length r_0)
     Lambda      = Lambda_0 / lambda_fm       entropic fibre stretch (equ:decomposition_stretch)
     Lambda_00   = lambda_sw0 / lambda_fm     undeformed-state fibre stretch (p_0, beta_0)
+The switches H, H_TC, H_TCA compare the *switch stretch* of ``switch_stretch`` with 1 and
+Lambda_cri (docs/model.md, "Compression"): 'as_formed' (default) (lambda_sw/lambda_sw0)
+lambda_md, measured from the stress-free as-formed state; 'dry' Lambda_0; 'principal' the
+affine fibres along the principal stretches.
 
 Equilibrium part (equ:free_energy_component_physical_chain_eq):
     W_eq0 = n_0S mu [chi(Lambda) - chi(Lambda_00)] - z ln J
@@ -21,6 +25,8 @@ Non-equilibrium part (equ:free_energy_component_physical_chain_neq), Be = elasti
 Cauchy-Green tensor, I1e = tr Be, Je = sqrt(det Be), J_cp^e = n_0S / J_v:
     W_neq0 = n_0S mu_e [chi(Lambda_e) - chi(Lambda_00)] - z_e ln Je
              + lambda_cp^e [(ln^2 Je + (Je-1)^2)/4 + xi^e(Je)]
+(with swelling = "current", Lambda_00 and z_e at the current lambda_sw(J): Be = I is then
+stress-free at every J, see ``nonequilibrium_energy``).
 Monomer internal energy (equ:internal_energy_total, equ:internal_energy_a_monomer):
     W_fm0 = n_0S Ebar_fm (ln lambda_fm)^2 / 2,   Ebar_fm = N_t0 n E_fm.
 """
@@ -173,9 +179,10 @@ class FibrinNetwork:
         return chi00, z_unit
 
     def _zero_stress_log(self, J_branch, J, m):
-        """ln J_branch, plus ln J with the current-swelling reading: lambda_sw ~ J^(1/3) then
-        adds an isotropic stress z at F = I to every branch, which this term removes, so
-        that F = I, Be = I is stress-free and no viscous flow starts at rest."""
+        """ln J_branch, plus ln J with the current-swelling reading (equilibrium branch):
+        lambda_sw ~ J^(1/3) then adds an isotropic stress z at F = I, which this term
+        removes, so that F = I is stress-free. (The non-equilibrium branch of that reading
+        uses its own reference chain instead, see ``nonequilibrium_energy``.)"""
         if self.current_swelling:
             return m.ln(J_branch) + m.ln(J)
         return m.ln(J_branch)
