@@ -256,6 +256,7 @@ def test_current_swelling_volumetric_compression_to_compaction(point, load):
     assert J < 0.5275 and v.d == 0.0 and v.lam_fm == 1.0
 
 
+@pytest.mark.skip_in_parallel
 def test_cli_confined_compression(tmp_path):
     """``clot-fenicsx material-point --case confined --stretch-max 0.6``: a compression ramp
     from the command line; the CSV shows no damage and lambda_fm = 1 (default reading), and
