@@ -306,7 +306,7 @@ class ClotParameters:
         "or at the current n^S = n_0S/J ('current')",
         "MODEL-NOTES item 3", "options", SWELLING_CHOICES)
     switch_stretch: str = _param(
-        "as_formed", "Λ_0 (switches)", "-",
+        "dry", "Λ_0 (switches)", "-",
         "fibre stretch of the compression switches H, H_TC, H_TCA: 'as_formed' = 8-chain "
         "stretch (λ_sw/λ_sw0) √(I1/3) from the stress-free state; 'dry' = λ_sw √(I1/3) = r/r_0 "
         "from the dry length (never < 1 with swelling = 'reference'); 'principal' = affine "

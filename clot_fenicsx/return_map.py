@@ -178,8 +178,8 @@ class ClotReturnMap:
         Kl = ufl.diff(gl, lv)
         I1e_cur = ufl.tr(F * cur["Cv_inv"] * F.T)
         Lam0e_sq = model.fibrin.swelling_stretch_sq(J) * I1e_cur / 3.0
-        # breaking weight: where it is 1 the fibrin energy is the residual solid's, which has
-        # no monomers, so lambda_fm stays as it is (``update``)
+        # breaking weight: where it is > 0 the fibrin energy is being handed over to the
+        # residual solid, which has no monomers, so lambda_fm stays as it is (``update``)
         w_break = model.breaking_weight(cur["d"], H_TC) + 0.0 * J
         self._mono = lay.evaluator(_vec(gl, Kl, Lam0e_sq, w_break))
         self.stats = ReturnMapStats()
@@ -290,9 +290,11 @@ class ClotReturnMap:
             lay.set(self._lam, (), lam)
             out = self._mono()
             gl, Kl, Lam0e_sq, w_break = out[:, 0], out[:, 1], out[:, 2], out[:, 3]
-            # broken points (breaking weight 1) have no monomer energy: lambda_fm is frozen
-            # (and the locking bound does not apply: their chains are not evaluated)
-            frozen = w_break >= 1.0
+            # breaking points (breaking weight > 0: handing their energy over to the residual
+            # solid) no longer unfold: lambda_fm is frozen (an unfolding point near locking
+            # softens, stretches further and unfolds again, pass after pass; their chains
+            # cannot lock, see ``chain_entropy_extended``)
+            frozen = w_break > 0.0
             active = unfolding & ~frozen
             # lower bound: 1, and the entropic stretches below the locking stretch sqrt(n)
             lam_lock = np.sqrt(np.maximum(Lam0_sq, Lam0e_sq)) / (0.999 * sqrt_n)

@@ -60,7 +60,7 @@ def test_option_is_validated():
         preset("middle").replace(switch_stretch="principle")
     msg = str(exc.value)
     assert "'principle'" in msg and "as_formed" in msg and "principal" in msg and "dry" in msg
-    assert preset("middle").switch_stretch == "as_formed"
+    assert preset("middle").switch_stretch == "dry"
 
 
 @pytest.mark.parametrize("swelling", ["reference", "current"])
@@ -69,7 +69,7 @@ def test_as_formed_reading(swelling):
     and compression is the stress-free state, Fig. 6a), never < 1 in isochoric states
     (I1 >= 3 J^(2/3)), < 1 in isotropic compression, and always above J_cp^(1/3) (reference) or
     J_cp^(2/3) (current) > Lambda_cri = 0.605: the buckling switch is unreachable."""
-    p = preset("middle").replace(swelling=swelling)
+    p = preset("middle").replace(swelling=swelling, switch_stretch="as_formed")
     fb = FibrinNetwork.from_parameters(p)
     assert float(fb.switch_stretch_sq(3.0, 1.0)) == 1.0
     F = random_F(20000)
@@ -239,7 +239,7 @@ def test_current_swelling_volumetric_compression_to_compaction(point, load):
     """swelling = 'current', drained volumetric compression at 1/400 1/s down to J = 0.527
     (J_cp = 0.526): every step finite, J_v between J and 1, J_cp^e = n_0S/J_v < 1 (it used to
     end in Y_eqv = NaN at J ~ 0.58-0.60 with J_v < n_0S)."""
-    p = preset("middle").replace(swelling="current")
+    p = preset("middle").replace(swelling="current", switch_stretch="as_formed")
     mp = point(p)
     mp.reset()
     s_end = 0.527 ** 0.5 if load == "biaxial" else 0.527 ** (1 / 3)

@@ -163,3 +163,31 @@ def test_chain_force_identity(ufl_langevin):
         _, _, dchi = evaluate(x)
         exact = math.sqrt(n) * reference_inverse_langevin(x)
         assert dchi == pytest.approx(exact, rel=1e-8), x
+
+
+# -------------------------------------------------------------------- locking-free extension
+def test_chain_extension_is_c2_and_finite_beyond_locking():
+    """chain_entropy_extended (fracture regularisation, docs/fracture.md): the chain term
+    below x_ext, its Taylor polynomial above, C2 at x_ext, finite (and growing) beyond x = 1."""
+    from clot_fenicsx.constitutive.langevin import chain_entropy_extended
+
+    n, x_e = 216, 0.9
+    sq = math.sqrt(n)
+    x = np.array([0.1, 0.5, 0.85, 0.8999])
+    assert np.array_equal(chain_entropy_extended(x * sq, n, x_e),
+                          chain_entropy_term(x * sq, n)[0])
+    def f(x):
+        return float(chain_entropy_extended(np.array(x) * sq, n, x_e))
+
+    # one-sided second-order differences at x_e from below (the chain) and from above
+    h = 1e-4
+    d1 = [s * (3 * f(x_e) - 4 * f(x_e - s * h) + f(x_e - 2 * s * h)) / (2 * h) for s in (1, -1)]
+    h = 1e-3
+    d2 = [(2 * f(x_e) - 5 * f(x_e - s * h) + 4 * f(x_e - 2 * s * h) - f(x_e - 3 * s * h)) / h**2
+          for s in (1, -1)]
+    assert d1[0] == pytest.approx(d1[1], rel=1e-5) and d2[0] == pytest.approx(d2[1], rel=1e-3)
+    assert d1[0] == pytest.approx(n * reference_inverse_langevin(x_e), rel=1e-5)
+    beyond = chain_entropy_extended(np.array([0.95, 1.0, 1.5, 3.0]) * sq, n, x_e)
+    assert np.all(np.isfinite(beyond)) and np.all(np.diff(beyond) > 0)
+    plain = chain_entropy_term(x * sq, n)[0]
+    assert np.array_equal(chain_entropy_extended(x * sq, n, None), plain)

@@ -61,7 +61,7 @@ TABLE_VALUES = {
     "D_fib": 500e-6,
     "D_m": 8e-3,
     "swelling": "reference",
-    "switch_stretch": "as_formed",
+    "switch_stretch": "dry",
     "evolving_regularization": True,
     # options and numerical regularisations not in the paper (docs/parameters.md)
     "degrade_compaction": True,

@@ -13,7 +13,7 @@ Stretches (MODEL-NOTES item 4):
     Lambda      = Lambda_0 / lambda_fm       entropic fibre stretch (equ:decomposition_stretch)
     Lambda_00   = lambda_sw0 / lambda_fm     undeformed-state fibre stretch (p_0, beta_0)
 The switches H, H_TC, H_TCA compare the *switch stretch* of ``switch_stretch`` with 1 and
-Lambda_cri (docs/model.md, "Compression"): 'as_formed' (default) (lambda_sw/lambda_sw0)
+Lambda_cri (docs/model.md, "Compression"): 'as_formed' (faithful) (lambda_sw/lambda_sw0)
 lambda_md, measured from the stress-free as-formed state; 'dry' Lambda_0; 'principal' the
 affine fibres along the principal stretches.
 
@@ -37,7 +37,12 @@ from dataclasses import dataclass
 
 from .backend import NUMPY
 from .compaction import fibrin_volumetric
-from .langevin import chain_entropy_term
+from .langevin import chain_entropy_extended, chain_entropy_term
+
+#: Chain stretch ratio above which the fracture regularisation (f_res > 0) extends the chain
+#: entropy by its Taylor polynomial instead of letting it lock (docs/fracture.md). Intact
+#: material stays far below it (x ~ 0.1-0.3 at the force maxima of the demos).
+CHAIN_EXTENSION = 0.9
 
 
 @dataclass(frozen=True)
@@ -54,7 +59,11 @@ class FibrinNetwork:
     R_TC: float
     hbar_TC: float
     swelling: str = "reference"
-    switch_stretch: str = "as_formed"
+    switch_stretch: str = "dry"
+    #: chain stretch ratio x = Lambda/sqrt(n) above which the chain entropy of the deformed
+    #: state is extended by its Taylor polynomial (no locking); None: the paper's chain. Set
+    #: with the fracture regularisation (f_res > 0, docs/fracture.md)
+    x_ext: float | None = None
 
     @classmethod
     def from_parameters(cls, p) -> FibrinNetwork:
@@ -72,6 +81,7 @@ class FibrinNetwork:
             hbar_TC=p.hbar_TC,
             swelling=p.swelling,
             switch_stretch=p.switch_stretch,
+            x_ext=CHAIN_EXTENSION if p.f_res > 0 else None,
         )
 
     # ---- stretches -------------------------------------------------------------------
@@ -192,7 +202,8 @@ class FibrinNetwork:
 
     def equilibrium_energy(self, I1, J, lam_fm, m=NUMPY):
         """W_eq0^fib(I1, J, lambda_fm), MPa per reference volume (damage-free, H_TCA = 1)."""
-        chi, _ = chain_entropy_term(self._entropic_stretch(I1, J, lam_fm, m), self.n_monomer, m)
+        chi = chain_entropy_extended(self._entropic_stretch(I1, J, lam_fm, m), self.n_monomer,
+                                     self.x_ext, m)
         chi00, z_unit = self._reference_chain(lam_fm, m)
         c = self.n_0S * self.mu
         return (
@@ -224,7 +235,8 @@ class FibrinNetwork:
         compression J_v falls below J and then below n_0S, J_cp^e = n_0S/J_v > 1 and xi^e
         is undefined (docs/model.md, "Compression").
         """
-        chi, _ = chain_entropy_term(self._entropic_stretch(I1e, J, lam_fm, m), self.n_monomer, m)
+        chi = chain_entropy_extended(self._entropic_stretch(I1e, J, lam_fm, m), self.n_monomer,
+                                     self.x_ext, m)
         if self.current_swelling:
             chi0, z_unit = self._swollen_reference_chain(J, lam_fm, m)
             log_term = m.ln(Je)

@@ -67,3 +67,35 @@ def chain_entropy_term(Lam, n, m=NUMPY):
     beta = inverse_langevin(x, m)
     log_b_over_sinh = m.ln(2.0 * beta) - beta - m.ln(1.0 - m.exp(-2.0 * beta))
     return float(n) * (x * beta + log_b_over_sinh), beta
+
+
+def _chain_derivatives_at(x_c: float, n: int):
+    """(chi, dchi/dx, d2chi/dx2) of chi(x sqrt(n)) at the number x_c (numpy path):
+    dchi/dx = n beta (exact for the inverse), d2chi/dx2 = n/L'(beta)."""
+    import numpy as np
+
+    sqrt_n = float(n) ** 0.5
+    chi, beta = chain_entropy_term(np.array(x_c * sqrt_n), n, NUMPY)
+    _, dL = _langevin_and_derivative(beta, NUMPY)
+    return float(chi), float(n) * float(beta), float(n) / float(dL)
+
+
+def chain_entropy_extended(Lam, n, x_ext, m=NUMPY):
+    r"""chi(Lambda) below the stretch ratio x = Lambda/sqrt(n) = ``x_ext`` and its
+    second-order Taylor extension above it (C2 at x_ext, finite for every x):
+
+        chi_ext(x) = chi(x_e) + n beta_e (x - x_e) + n/(2 L'(beta_e)) (x - x_e)^2.
+
+    Used for the fibrin chains of the fracture regularisation (``f_res`` > 0): in an opening
+    crack the remaining chains of breaking points are stretched towards locking (x -> 1,
+    chi -> infinity), where no Newton iterate could be evaluated (docs/fracture.md).
+    ``x_ext = None``: the chain term itself. Returns chi only."""
+    if x_ext is None:
+        return chain_entropy_term(Lam, n, m)[0]
+    sqrt_n = float(n) ** 0.5
+    x = Lam / sqrt_n
+    chi_e, d1, d2 = _chain_derivatives_at(x_ext, n)
+    below = chain_entropy_term(m.min(Lam, x_ext * sqrt_n + 0.0 * Lam), n, m)[0]
+    dx = x - x_ext
+    above = chi_e + d1 * dx + 0.5 * d2 * dx * dx
+    return m.where_lt(x, x_ext, below, above)
