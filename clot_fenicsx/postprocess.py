@@ -39,6 +39,7 @@ __all__ = [
     "CrackPath",
     "FieldSnapshot",
     "Peak",
+    "band_connects",
     "band_profile",
     "band_region",
     "crack_angle",
@@ -389,3 +390,37 @@ def crack_angle(snapshot: FieldSnapshot, tip, direction=(1.0, 0.0), name: str = 
     centroid_angle = math.degrees(math.atan2(g @ n, g @ e))
     return CrackPath(angle, centroid_angle, float(np.max(d @ e)), float(w.sum()), level, k,
                      tuple(tip), tuple(e))
+
+
+def band_connects(snapshot: FieldSnapshot, source, target, name: str = "damage",
+                  threshold: float = 0.95) -> bool:
+    """True if the cells with ``name`` >= ``threshold`` contain a chain of cells, each sharing a
+    vertex with the next, from a cell touching ``source`` to a cell touching ``target``:
+    ``source`` and ``target`` are predicates on (N, 2) reference vertex coordinates returning
+    a boolean (N,) mask (e.g. the hole edge and the opposite free edge). This is the geometric
+    half of "complete separation" (docs/fracture.md)."""
+    cells = snapshot.cells
+    on = np.asarray(snapshot.cell_data[name]).reshape(len(cells), -1)[:, 0] >= threshold
+    if not on.any():
+        return False
+    sel = cells[on]
+    src = np.asarray(source(snapshot.points), dtype=bool)
+    tgt = np.asarray(target(snapshot.points), dtype=bool)
+    # union-find over the vertices of the selected cells: vertices of one cell are joined
+    parent = np.arange(len(snapshot.points))
+
+    def find(i):
+        root = i
+        while parent[root] != root:
+            root = parent[root]
+        while parent[i] != root:
+            parent[i], i = root, parent[i]
+        return root
+
+    for a, b, c in sel:
+        ra, rb, rc = find(a), find(b), find(c)
+        parent[rb] = ra
+        parent[find(rc)] = ra
+    used = np.unique(sel)
+    roots_src = {find(v) for v in used if src[v]}
+    return any(find(v) in roots_src for v in used if tgt[v])

@@ -24,6 +24,7 @@ from mpi4py import MPI
 
 from clot_fenicsx.postprocess import (
     FieldSnapshot,
+    band_connects,
     band_profile,
     band_region,
     crack_angle,
@@ -210,3 +211,28 @@ def test_snapshot_probe_gathers_to_rank0():
     else:
         ok &= s is None
     assert comm.allreduce(bool(ok), op=MPI.LAND)
+
+
+# --------------------------------------------------------------------------- separation
+
+@pytest.mark.parametrize("length, gap, connected", [(10.0, None, True), (6.0, None, False),
+                                                     (10.0, (4.0, 4.5), False)])
+def test_band_connects_edge_to_edge(length, gap, connected):
+    """A horizontal band of d = 1 from x = 0 towards x = 10 across a 10 x 10 mm field connects
+    the left edge to the right edge only if it reaches it and has no gap; a band below the
+    threshold never connects."""
+    s = structured()
+    c = s.centroids()
+    d = np.where((np.abs(c[:, 1]) < 0.3) & (c[:, 0] < length), 1.0, 0.2)
+    if gap is not None:
+        d[(c[:, 0] > gap[0]) & (c[:, 0] < gap[1])] = 0.2
+    s.cell_data["damage"] = d
+
+    def left(p):
+        return p[:, 0] < 1e-9
+
+    def right(p):
+        return p[:, 0] > 10.0 - 1e-9
+
+    assert band_connects(s, left, right) is connected
+    assert band_connects(s, left, right, threshold=1.5) is False

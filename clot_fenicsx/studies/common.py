@@ -101,7 +101,9 @@ class CaseSetup:
     probes: extra curve columns, name -> (group, component) of a reaction (N, from
         ``CoupledProblem.reaction_of``) or a callable ``f(problem, t) -> float`` (e.g. a
         prescribed displacement);
-    window: (x_min, x_max, y_min, y_max) of the zoomed contour plots.
+    window: (x_min, x_max, y_min, y_max) of the zoomed contour plots;
+    separation: (source, target) predicates on (N, 2) reference coordinates (crack origin,
+        opposite free edge) for the ``separated`` measure (None: not measured).
     """
 
     conditions: list
@@ -109,6 +111,7 @@ class CaseSetup:
     reaction: object = None
     probes: dict = field(default_factory=dict)
     window: tuple | None = None
+    separation: tuple | None = None
 
 
 @dataclass
@@ -319,11 +322,15 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
     # the snapshots were gathered on rank 0: share them, so that every rank computes the same
     # numbers from them (band widths, crack angles) and returns the same summary
     snaps, peak_snap, last = comm.bcast((state["snaps"], state["peak_snap"], last), root=0)
+    meta = dict(case.meta)
+    if setup.separation is not None and len(arrays["F"]):
+        meta.update(separation_measures(arrays["F"], last, *setup.separation,
+                                        d_cri=case.params.d_cri))
     state["snaps"], state["peak_snap"] = snaps, peak_snap
     result = CaseResult(
         name=case.name, label=case.label, curve=arrays, peak=pk, status=status, failure=failure,
         wall_time=wall, cpu_time=cpu, steps=len(sim.records), cells=cells, dofs=dofs,
-        h_min=sizes.h_min, h_max=sizes.h_max, params=case.params.to_dict(), meta=dict(case.meta),
+        h_min=sizes.h_min, h_max=sizes.h_max, params=case.params.to_dict(), meta=meta,
         snapshots=[s for _, s in state["snaps"]], peak_snapshot=state["peak_snap"],
         last_snapshot=last, window=setup.window, specimen=specimen,
     )
@@ -340,6 +347,27 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
         log.info(msg)
     problem.solver.destroy()
     return result
+
+
+#: Complete separation: the force below this fraction of its maximum, and a band of
+#: d >= SEPARATION_DAMAGE d_cri from the crack origin to the opposite free edge.
+SEPARATION_FORCE = 0.05
+SEPARATION_DAMAGE = 0.95
+
+
+def separation_measures(force, snapshot, source, target, d_cri: float | None = None) -> dict:
+    """``separated`` (bool: force below SEPARATION_FORCE of its maximum *and* a band of
+    d >= SEPARATION_DAMAGE d_cri connecting ``source`` to ``target`` in ``snapshot``, the last
+    state), and the band half alone (``crack_band_connected``); ``d_cri``: the parameter set's
+    damage bound (default 0.8, that of every preset)."""
+    from ..postprocess import band_connects
+
+    F = np.abs(np.asarray(force, dtype=float))
+    ratio = float(F[-1] / F.max()) if F.max() > 0 else 1.0
+    d_cri = 0.8 if d_cri is None else d_cri
+    band = bool(band_connects(snapshot, source, target, "damage", SEPARATION_DAMAGE * d_cri))
+    return {"separated": bool(ratio < SEPARATION_FORCE and band),
+            "crack_band_connected": band}
 
 
 def _write_curve(path: Path, arrays: dict) -> None:

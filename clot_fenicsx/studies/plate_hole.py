@@ -72,10 +72,19 @@ def _setup(specimen, model):
     from ..boundary import Displacement, Symmetry
 
     d = specimen.dimensions
+    tol = 1e-6 * d.quarter_width
+
+    def hole_edge(p):  # crack origin: the hole (centre at the origin of the quarter)
+        return np.hypot(p[:, 0], p[:, 1]) <= d.radius + tol
+
+    def outer_edge(p):  # the free edge the ligament crack runs to
+        return p[:, 0] >= d.quarter_width - tol
+
     return CaseSetup(
         conditions=[Symmetry("symmetry_x", 0), Symmetry("symmetry_y", 1),
                     Displacement("top", 1, rate=RATE)],
         window=(0.0, d.quarter_width, 0.0, d.quarter_height),
+        separation=(hole_edge, outer_edge),
     )
 
 
