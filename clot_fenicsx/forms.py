@@ -121,7 +121,12 @@ class CoupledForms:
             # (conditionals that keep a NaN Y where w < 1: Y is NaN beyond the compaction
             # point or the locking stretch, and that NaN is what makes the line search back
             # out; min_value would return Y_sat)
-            capped = ufl.conditional(ufl.ge(Y, Y_sat), Y_sat, Y)
+            # C1 cap: Y below Y_sat - delta, Y_sat above Y_sat + delta, a parabola between
+            # (a hard cap is a kink of the residual wherever Y crosses Y_sat)
+            delta = 0.05
+            smooth = Y - (Y - Y_sat + delta) ** 2 / (4.0 * delta)
+            capped = ufl.conditional(ufl.ge(Y, Y_sat + delta), Y_sat,
+                                     ufl.conditional(ufl.gt(Y, Y_sat - delta), smooth, Y))
             w = breaking(s)
             Y = ufl.conditional(ufl.ge(w, 1.0), Y_sat, (1.0 - w) * capped + w * Y_sat)
         J_cp = getattr(getattr(model, "params", None), "J_cp", None)

@@ -56,7 +56,7 @@ import ufl
 
 from .backend import ufl_backend
 from .cells import BloodCells
-from .compaction import compaction_barrier, compaction_lame
+from .compaction import compaction_barrier, compaction_lame, compaction_xi
 from .damage import Damage
 from .fibrin import FibrinNetwork
 from .neo_hookean import NeoHookeanSolid
@@ -172,10 +172,17 @@ class ClotModel:
 
     # ---- compaction barriers (degrade_compaction = False keeps them intact) -------------
     @staticmethod
-    def _xi_c(J, J_cp):
+    def _xi_c(J, J_cp, driving=False):
         """The compaction barrier kept intact in damaged material: ``compaction_barrier``, xi
         minus its Taylor polynomial at J_on = (1 + J_cp)/2 for J < J_on, else 0 (C2 at J_on,
-        infinite at J_cp). Swelling and mild compression meet the damaged model."""
+        infinite at J_cp). Swelling and mild compression meet the damaged model.
+
+        ``driving``: the barrier as the damage driving force sees it, the whole compression
+        branch of xi (xi for J < 1, C1 at J = 1), so that compaction never drives damage: the
+        driving force needs only C1, the stress (whose tangent is the second derivative) the
+        C2 barrier (docs/fracture.md)."""
+        if driving:
+            return ufl.conditional(ufl.lt(J, 1.0), compaction_xi(J, J_cp, ufl_backend()), 0.0)
         return compaction_barrier(J, J_cp, ufl_backend())
 
     def _barrier_eq(self, J, H_TCA):
@@ -185,10 +192,11 @@ class ClotModel:
         return (self.n_fib * H_TCA * compaction_lame(fb.lambda_l, fb.J_cp) * self._xi_c(J, fb.J_cp)
                 + self.n_m * compaction_lame(c.lambda_l, c.J_cp) * self._xi_c(J, c.J_cp))
 
-    def _barrier_neq(self, Je, J_cp_e, H_TCA):
+    def _barrier_neq(self, Je, J_cp_e, H_TCA, driving=False):
         """n^fib H_TCA lambda_cp^e xi^e(Je): the compaction term of W_neq (equ:XI_lambda_cp_neq)."""
         fb = self.fibrin
-        return self.n_fib * H_TCA * compaction_lame(fb.lambda_l_e, J_cp_e) * self._xi_c(Je, J_cp_e)
+        return (self.n_fib * H_TCA * compaction_lame(fb.lambda_l_e, J_cp_e)
+                * self._xi_c(Je, J_cp_e, driving))
 
     # ---- broken points (f_res > 0): the constituents' energies at safe (undeformed)
     # invariants, times 0; see the module docstring
@@ -199,9 +207,11 @@ class ClotModel:
             return value
         return self.damage.where_broken(d_switch, H_TC, undeformed, value, ufl_backend())
 
-    def fibrin_energy(self, I1, J, I1e, Je, lam_fm, d, J_cp_e, H_TCA, H_TC, d_switch=None):
+    def fibrin_energy(self, I1, J, I1e, Je, lam_fm, d, J_cp_e, H_TCA, H_TC, d_switch=None,
+                      driving=False):
         """n^fib H_TCA [f^fib (W_eq0 + W_neq0 + W_fm0) + (1 - f^fib) X] with X the compaction
-        barriers if ``degrade_compaction`` is false (X = 0: the paper); 0 at broken points."""
+        barriers if ``degrade_compaction`` is false (X = 0: the paper); 0 at broken points.
+        ``driving``: X as the damage driving force sees it (``_xi_c``)."""
         m = ufl_backend()
         fb = self.fibrin
         ds = d if d_switch is None else d_switch
@@ -215,8 +225,9 @@ class ClotModel:
         f = self.damage.f_fib(d, H_TC)
         W = self.n_fib * f * H_TCA * W0
         if not self.degrade_compaction:
-            X = (self.n_fib * H_TCA * compaction_lame(fb.lambda_l, fb.J_cp) * self._xi_c(J, fb.J_cp)
-                 + self._barrier_neq(Je, J_cp_e, H_TCA))
+            X = (self.n_fib * H_TCA * compaction_lame(fb.lambda_l, fb.J_cp)
+                 * self._xi_c(J, fb.J_cp, driving)
+                 + self._barrier_neq(Je, J_cp_e, H_TCA, driving))
             W = W + (1.0 - f) * X
         return self._intact(ds, H_TC, W, 0.0)
 
@@ -234,7 +245,7 @@ class ClotModel:
             W = W + (1.0 - f) * self._barrier_neq(Je, J_cp_e, H_TCA)
         return (1.0 - self.breaking_weight(d, H_TC)) * self._intact(ds, H_TC, W, 0.0)
 
-    def cell_energy(self, I1, J, d, H_TC=1.0, d_switch=None):
+    def cell_energy(self, I1, J, d, H_TC=1.0, d_switch=None, driving=False):
         """n^m [f^m W_eq0^m + (1 - f^m) X^m] (X^m = 0 if ``degrade_compaction``); 0 at broken
         points (``H_TC`` only decides whether a point is broken)."""
         m = ufl_backend()
@@ -245,7 +256,7 @@ class ClotModel:
         W = self.n_m * f * c.equilibrium_energy(I1, J, m)
         if not self.degrade_compaction:
             lam_cp = compaction_lame(c.lambda_l, c.J_cp)
-            W = W + (1.0 - f) * self.n_m * lam_cp * self._xi_c(J, c.J_cp)
+            W = W + (1.0 - f) * self.n_m * lam_cp * self._xi_c(J, c.J_cp, driving)
         return self._intact(ds, H_TC, W, 0.0)
 
     def residual_energy(self, I1, J, H_TCA):
@@ -348,8 +359,9 @@ class ClotModel:
         dv = ufl.variable(s.d)
         H_TCA, H_TC, _ = self.switches(I1, J, s.F)
         ds = s.d if s.d_switch is None else s.d_switch
-        W_fib = self.fibrin_energy(I1, J, I1e, Je, s.lam_fm, dv, s.J_cp_e, H_TCA, H_TC, ds)
-        W_m = self.cell_energy(I1, J, dv, H_TC, ds)
+        W_fib = self.fibrin_energy(I1, J, I1e, Je, s.lam_fm, dv, s.J_cp_e, H_TCA, H_TC, ds,
+                                   driving=True)
+        W_m = self.cell_energy(I1, J, dv, H_TC, ds, driving=True)
         Y_fib = -ufl.diff(W_fib, dv) / J
         Y_m = -ufl.diff(W_m, dv) / J
         return Y_fib, Y_m, self.damage.equivalent_driving_force(Y_fib, Y_m)
