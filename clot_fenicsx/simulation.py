@@ -57,6 +57,10 @@ class TimeStepping:
     max_cutbacks: int = 6
     growth: float = 1.5
     easy_iterations: int = 4
+    #: largest damage increment max(d_{n+1} - d_n) over the points allowed in one step (None:
+    #: no limit): a step that exceeds it is repeated with a smaller dt, and the next dt is
+    #: chosen to meet it (docs/fracture.md)
+    damage_increment: float | None = None
 
     def __post_init__(self):
         if not self.t_end > 0:
@@ -67,6 +71,9 @@ class TimeStepping:
             raise ValueError(f"dt_min = {self.dt_min} s must be in (0, dt = {self.dt}]")
         if self.max_cutbacks < 4:
             raise ValueError(f"max_cutbacks = {self.max_cutbacks} must be >= 4")
+        if self.damage_increment is not None and not 0 < self.damage_increment <= 1:
+            raise ValueError(f"damage_increment = {self.damage_increment} must be in (0, 1] "
+                             "(a damage change per step) or None (no limit)")
 
 
 @dataclass(frozen=True)
@@ -362,6 +369,16 @@ class Simulation:
             )
         return total_its, passes
 
+    def _damage_increment(self) -> float:
+        """max(d - d_n) over all points and ranks of the current (unaccepted) step."""
+        st = self.problem.state
+        if st is None or "d" not in st.current:
+            return 0.0
+        lay = st.layout
+        n = lay.num_owned_cells * lay.points_per_cell
+        d = st.get("d")[:n] - st.get("d", committed=True)[:n]
+        return self.comm.allreduce(float(np.max(d, initial=0.0)), op=MPI.MAX)
+
     def accept(self, step, t, dt, its, passes, wall):
         pb = self.problem
         if pb.state is not None:
@@ -404,10 +421,25 @@ class Simulation:
                 if nxt and t + dt_try > nxt[0]:
                     dt_try = nxt[0] - t
                 cut = 0
+                limited = False
                 while True:
                     t0 = time.perf_counter()
                     try:
                         its, passes = self.try_step(t + dt_try, dt_try)
+                        dd = self._damage_increment()
+                        lim = st.damage_increment
+                        if (lim is not None and dd > lim and dt_try / 2 >= dt_min
+                                and cut < st.max_cutbacks):
+                            # too much damage in one step: repeat it with a smaller dt
+                            self._restore()
+                            cut += 1
+                            limited = True
+                            new = dt_try * max(0.25, 0.8 * lim / dd)
+                            if self.comm.rank == 0:
+                                log.info("step %d: damage increment %.3g > %.3g; dt %.3g -> %.3g",
+                                         step + 1, dd, lim, dt_try, new)
+                            dt_try = new
+                            continue
                         break
                     except (SolverError, ReturnMapError) as err:
                         cut += 1
@@ -434,6 +466,11 @@ class Simulation:
                     dt = min(dt_try * st.growth, dt_max)
                 else:
                     dt = dt_try
+                if st.damage_increment is not None and dd > 0:
+                    # aim the next step at 0.8 x the limit (damage increments scale ~ dt)
+                    dt = min(dt, max(dt_try * 0.8 * st.damage_increment / dd, dt_min))
+                    if limited and self.comm.rank == 0:
+                        log.info("step %d: accepted with damage increment %.3g", step, dd)
         finally:
             self.close()
         return self.records

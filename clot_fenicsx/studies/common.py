@@ -134,6 +134,7 @@ class Case:
         every: write fields.xdmf every N accepted steps (0: never).
         max_cutbacks: time-step halvings before a step counts as failed.
         growth: factor of the time step after an easy step.
+        damage_increment: largest damage increment per step (None: no limit; ``TimeStepping``).
         petsc_options: SNES/KSP options of the case (e.g. ``{"snes_max_it": 15}``).
         problem_options: further CoupledProblem keywords (e.g. ``{"stagger_tol": 1e-6}``).
         meta: extra entries for summary.json.
@@ -155,6 +156,7 @@ class Case:
     every: int = 5
     max_cutbacks: int = 6
     growth: float = 1.5
+    damage_increment: float | None = None
     petsc_options: dict | None = None
     problem_options: dict = field(default_factory=dict)
     meta: dict = field(default_factory=dict)
@@ -293,7 +295,7 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
     du_max = case.du_max or case.du
     stepping = TimeStepping(t_end=case.u_end / case.rate, dt=case.du / case.rate,
                             dt_max=du_max / case.rate, max_cutbacks=case.max_cutbacks,
-                            growth=case.growth)
+                            growth=case.growth, damage_increment=case.damage_increment)
     sim = Simulation(problem, stepping, OutputOptions(directory=str(case_dir), every=case.every),
                      on_step=lambda _sim, rec: hook(rec))
     status, failure = "completed", None
