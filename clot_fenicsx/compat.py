@@ -38,6 +38,7 @@ from clot_fenicsx import jit
 
 __all__ = [
     "DOLFINX_VERSION",
+    "apply_lifting",
     "box",
     "cell_dofs",
     "evaluate_expression_on_cells",
@@ -49,14 +50,17 @@ __all__ = [
     "local_cells",
     "mixed_element",
     "model_to_mesh",
+    "petsc_vector",
     "quadrature_element",
     "quadrature_points",
     "quadrature_rule",
     "rectangle",
     "scalar_element",
+    "set_bc",
     "stabilize_coordinate_element",
     "tensor_element",
     "unit_square",
+    "value_shape",
     "vector_element",
     "vtk_mesh",
 ]
@@ -118,12 +122,22 @@ def _ufl_cell(cell):
 
 
 def _gdim(cell) -> int:
+    """Geometric dimension of a mesh; for a cell (which in UFL >= 2023.2 has none of its own),
+    that of a mesh of such cells embedded in their own dimension (the topological one)."""
     if hasattr(cell, "geometry"):
         return cell.geometry.dim
-    return _ufl_cell(cell).geometric_dimension()
+    c = _ufl_cell(cell)
+    if hasattr(c, "geometric_dimension"):  # UFL 2022
+        return c.geometric_dimension()
+    return c.topological_dimension()
 
 
 # --- elements ---------------------------------------------------------------------------------
+
+def _basix_family(family: str) -> str:
+    """basix.ufl's name of a UFL family name ("CG" is deprecated there)."""
+    return {"CG": "Lagrange", "Q": "Lagrange"}.get(family, family)
+
 
 def scalar_element(cell, degree: int, family: str = "CG"):
     """Scalar element; ``cell`` is a name ("triangle"), ufl.Cell, CellType or a mesh."""
@@ -132,7 +146,7 @@ def scalar_element(cell, degree: int, family: str = "CG"):
     if _UFL_ELEMENTS:
         return ufl.FiniteElement(family, _ufl_cell(cell), degree)
     import basix.ufl
-    return basix.ufl.element(family, _cell_name(cell), degree)
+    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree)
 
 
 def vector_element(cell, degree: int, family: str = "CG", dim: int | None = None):
@@ -142,7 +156,7 @@ def vector_element(cell, degree: int, family: str = "CG", dim: int | None = None
     if _UFL_ELEMENTS:
         return ufl.VectorElement(family, _ufl_cell(cell), degree, dim=dim)
     import basix.ufl
-    return basix.ufl.element(family, _cell_name(cell), degree, shape=(dim or _gdim(cell),))
+    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree, shape=(dim or _gdim(cell),))
 
 
 def tensor_element(cell, degree: int, family: str = "CG", shape: tuple[int, int] = (3, 3),
@@ -156,7 +170,7 @@ def tensor_element(cell, degree: int, family: str = "CG", shape: tuple[int, int]
         return ufl.TensorElement(family, _ufl_cell(cell), degree, shape=tuple(shape),
                                  symmetry=symmetry)
     import basix.ufl
-    return basix.ufl.element(family, _cell_name(cell), degree, shape=tuple(shape),
+    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree, shape=tuple(shape),
                              symmetry=symmetry)
 
 
@@ -303,6 +317,46 @@ def vtk_mesh(V_or_mesh, dim: int | None = None, entities=None):
     if isinstance(V_or_mesh, dolfinx.fem.FunctionSpace):
         return create(V_or_mesh, entities=entities)
     return create(V_or_mesh, dim, entities)
+
+
+# --- PETSc vectors, Dirichlet lifting, value shapes ------------------------------------------
+
+def petsc_vector(u) -> "PETSc.Vec":  # noqa: F821 (petsc4py is imported by dolfinx.fem.petsc)
+    """The PETSc vector that shares memory with the dolfinx Function ``u``'s dof array
+    (``u.vector`` in 0.5-0.7, ``u.x.petsc_vec`` from 0.8 on); ghosts are updated by
+    ``u.x.scatter_forward()`` as usual."""
+    x = u.x
+    if hasattr(x, "petsc_vec"):
+        return x.petsc_vec
+    return u.vector
+
+
+def apply_lifting(b, a: Sequence, bcs: Sequence, x0: Sequence = (), alpha: float = 1.0) -> None:
+    """``b -= alpha * sum_j A_j (g_j - x0_j)`` on the Dirichlet dofs' columns (PETSc ``b``;
+    ``a`` a list of compiled bilinear forms, ``bcs`` one list of conditions per form).
+
+    The factor is the keyword ``scale`` in dolfinx 0.5-0.7 and ``alpha`` from 0.8 on; it is
+    passed by position here, the same place in both."""
+    import dolfinx.fem.petsc
+
+    dolfinx.fem.petsc.apply_lifting(b, list(a), [list(c) for c in bcs], list(x0), alpha)
+
+
+def set_bc(b, bcs: Sequence, x0=None, alpha: float = 1.0) -> None:
+    """``b[dofs] = alpha * (g - x0[dofs])`` on the Dirichlet dofs (PETSc ``b`` and ``x0``)."""
+    import dolfinx.fem.petsc
+
+    dolfinx.fem.petsc.set_bc(b, list(bcs), x0, alpha)
+
+
+def value_shape(V) -> tuple[int, ...]:
+    """Value shape of a function space (or of a sub-space, e.g. ``W.sub(0)``): (), (n,) or
+    (m, n). UFL 2022 asks the element, UFL >= 2023.2 the space (the element's own
+    ``value_shape`` became ``reference_value_shape``)."""
+    shape = getattr(V, "value_shape", None)
+    if shape is not None and not callable(shape):
+        return tuple(shape)
+    return tuple(V.ufl_element().value_shape())
 
 
 # --- meshes -----------------------------------------------------------------------------------

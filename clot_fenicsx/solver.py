@@ -188,7 +188,7 @@ class NonlinearSolver:
     # ------------------------------------------------------------------ callbacks
     def _sync(self, x):
         x.ghostUpdate(addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
-        x.copy(self.w.vector)
+        x.copy(compat.petsc_vector(self.w))
         self.w.x.scatter_forward()
 
     def _residual(self, snes, x, b):
@@ -197,9 +197,9 @@ class NonlinearSolver:
         with b.localForm() as bl:
             bl.set(0.0)
         fem_petsc.assemble_vector(b, self.L)
-        fem_petsc.apply_lifting(b, [self.a], bcs=[self.bcs], x0=[x], scale=-1.0)
+        compat.apply_lifting(b, [self.a], [self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        fem_petsc.set_bc(b, self.bcs, x, -1.0)
+        compat.set_bc(b, self.bcs, x, -1.0)
         self.timings.residual += time.perf_counter() - t0
         self.timings.residual_calls += 1
 
@@ -221,7 +221,7 @@ class NonlinearSolver:
         ``rtol``/``atol`` replace the SNES tolerances for this solve only (e.g. inexact
         intermediate passes of a staggered scheme)."""
         self._norms = []
-        self.w.vector.copy(self.x)
+        compat.petsc_vector(self.w).copy(self.x)
         saved = None
         if rtol is not None or atol is not None:
             saved = self.snes.getTolerances()
@@ -289,8 +289,8 @@ def fieldsplit_index_sets(W, splits) -> list:
         maps = [np.asarray(W.sub(i).collapse()[1]) for i in subs]
         local = np.sort(np.concatenate([m[m < n_owned] for m in maps]))
         index_set = PETSc.IS().createGeneral((local + offset).astype(PETSc.IntType), comm=comm)
-        if subs == (0,) and len(W.sub(0).ufl_element().value_shape()) == 1:
-            gdim = W.sub(0).ufl_element().value_shape()[0]
+        if subs == (0,) and len(compat.value_shape(W.sub(0))) == 1:
+            gdim = compat.value_shape(W.sub(0))[0]
             nodes = local.reshape(-1, gdim) if local.size % gdim == 0 else None
             blocked = nodes is not None and bool(np.all(np.diff(nodes, axis=1) == 1))
             if comm.allreduce(blocked, op=MPI.LAND):
