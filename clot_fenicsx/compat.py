@@ -1,25 +1,31 @@
 """The one module behind which every dolfinx call whose API changed between 0.5 and 0.9 lives.
 
-The project is developed and tested on Debian 12's dolfinx 0.5.2 (basix 0.5.1, FFCx 0.5.0,
-UFL 2022.2). Each helper has a 0.5 branch (tested) and, where it was cheap, a branch for
-dolfinx >= 0.7 with basix.ufl elements (written for the planned Debian 13 / dolfinx 0.9 lane,
-untested here). Everything else in the package calls these helpers instead of dolfinx:
+The project runs on Debian 12's dolfinx 0.5.2 (basix 0.5.1, FFCx 0.5.0, UFL 2022.2) and on
+Debian 13's dolfinx 0.9.0 (basix 0.9, FFCx 0.9, UFL 2024.2); CI tests both. Each helper
+dispatches on :data:`DOLFINX_VERSION`. Everything else in the package (and the tests) calls
+these helpers instead of the version-dependent dolfinx, UFL, basix or FFCx API:
 
 * elements: :func:`scalar_element`, :func:`vector_element`, :func:`tensor_element`,
-  :func:`quadrature_element`, :func:`mixed_element`;
+  :func:`quadrature_element`, :func:`mixed_element`, :func:`value_shape`;
 * spaces, forms, expressions, all compiled with the project's JIT options and recorded by
   :data:`clot_fenicsx.jit.compile_timer`: :func:`function_space`, :func:`form`,
   :func:`expression`, :func:`evaluate_expression_on_cells`;
+* JIT options: :func:`form_compiler_options`, :func:`jit_kwargs`, :func:`install_jit_defaults`,
+  :func:`dolfinx_jit_defaults`, :func:`merged_jit_options`, :func:`ffcx_default_options`, and
+  :func:`exact_float_literals` (FFCx 0.9 rounds literals of generated code to 16 digits);
 * quadrature and interpolation points: :func:`quadrature_rule`, :func:`quadrature_points`,
   :func:`interpolation_points`;
 * meshes, always with :func:`stabilize_coordinate_element` applied: :func:`unit_square`,
   :func:`rectangle`, :func:`box`, :func:`model_to_mesh`;
 * mesh and dofmap arrays: :func:`local_cells`, :func:`geometry_dofmap`, :func:`cell_dofs`,
-  :func:`vtk_mesh`.
+  :func:`vtk_mesh`;
+* PETSc vectors and Dirichlet conditions: :func:`petsc_vector`, :func:`apply_lifting`,
+  :func:`set_bc`.
 
 Importing this module makes :func:`clot_fenicsx.jit.jit_options` dolfinx's JIT defaults too
-(:func:`clot_fenicsx.jit.install_as_dolfinx_defaults`), so that a form compiled inside dolfinx
-itself lands in the same cache with the same flags.
+(:func:`install_jit_defaults`), so that a form compiled inside dolfinx itself lands in the
+same cache with the same flags, and makes FFCx print float literals exactly
+(:func:`exact_float_literals`).
 """
 
 from __future__ import annotations
@@ -41,13 +47,20 @@ __all__ = [
     "apply_lifting",
     "box",
     "cell_dofs",
+    "dolfinx_jit_defaults",
     "evaluate_expression_on_cells",
+    "exact_float_literals",
     "expression",
+    "ffcx_default_options",
     "form",
+    "form_compiler_options",
     "function_space",
     "geometry_dofmap",
+    "install_jit_defaults",
     "interpolation_points",
+    "jit_kwargs",
     "local_cells",
+    "merged_jit_options",
     "mixed_element",
     "model_to_mesh",
     "petsc_vector",
@@ -77,16 +90,116 @@ _V05 = DOLFINX_VERSION < (0, 6)
 _UFL_ELEMENTS = DOLFINX_VERSION < (0, 7)
 _V08 = DOLFINX_VERSION >= (0, 8)
 
-jit.install_as_dolfinx_defaults()
+
+# --- JIT options ------------------------------------------------------------------------------
+
+def form_compiler_options() -> dict:
+    """FFCx options of the project (``form_compiler_params`` in 0.5): float64 kernels, which
+    FFCx 0.5 spells ``"double"`` and later versions as the numpy type. A fresh dict on every
+    call: dolfinx 0.5 writes into the dict it is given."""
+    if _V05:
+        return {"scalar_type": "double"}
+    return {"scalar_type": np.float64}
+
+
+def dolfinx_jit_defaults() -> dict:
+    """dolfinx's table of default JIT options, ``{name: (value, description)}``."""
+    import dolfinx.jit
+
+    for name in ("DOLFINX_DEFAULT_JIT_PARAMETERS", "DOLFINX_DEFAULT_JIT_OPTIONS"):
+        table = getattr(dolfinx.jit, name, None)
+        if table is not None:
+            return table
+    raise RuntimeError(f"dolfinx {dolfinx.__version__}: no table of default JIT options")
+
+
+def merged_jit_options() -> dict:
+    """The JIT options dolfinx uses when a call passes none (defaults, then JSON files)."""
+    import dolfinx.jit
+
+    if _V05:
+        return dolfinx.jit.get_parameters()
+    return dolfinx.jit.get_options()
+
+
+def ffcx_default_options() -> dict:
+    """FFCx's table of default options, ``{name: (value, description)}``."""
+    if _V05:
+        import ffcx.parameters
+
+        return ffcx.parameters.FFCX_DEFAULT_PARAMETERS
+    import ffcx.options
+
+    return ffcx.options.FFCX_DEFAULT_OPTIONS
+
+
+def install_jit_defaults() -> None:
+    """Make :func:`clot_fenicsx.jit.jit_options` dolfinx's defaults, so that a form compiled
+    by dolfinx itself (e.g. inside ``dolfinx.fem.petsc.LinearProblem``) uses the same cache
+    and flags."""
+    defaults = dolfinx_jit_defaults()
+    for key, value in jit.jit_options().items():
+        if key in defaults:
+            defaults[key] = (value, defaults[key][1])
+
+
+def exact_float_literals() -> bool:
+    """Make FFCx (>= 0.8) write float literals of generated C code with all the digits of
+    their float64 value; returns True when FFCx's code printer is (now) exact.
+
+    FFCx 0.8-0.9 prints every literal and table value with 16 significant digits
+    (``f"{x:.16}"`` in ``CFormatter._format_number``), which rounds float64 values that need
+    17, e.g. sqrt(216) = 14.696938456699069 becomes 14.69693845669907 (1.2e-16 relative). FFCx
+    0.5 prints ``repr(x)`` (shortest round trip). Most results do not notice; ill-conditioned
+    ones do: the inverse Langevin function near locking amplifies a one-ulp change of its
+    argument by 1/(1 - x) (1e-13 at x = 0.999). Printing ``repr`` as FFCx 0.5 does keeps the
+    compiled kernels' constants identical on both versions. No-op for FFCx 0.5.
+    """
+    if _V05:
+        return True
+    try:
+        from ffcx.codegeneration.C import c_implementation
+    except ImportError:  # pragma: no cover - another FFCx layout
+        return False
+    formatter = getattr(c_implementation, "CFormatter", None)
+    original = getattr(formatter, "_format_number", None)
+    if original is None:  # pragma: no cover - another FFCx layout
+        return False
+    if getattr(original, "_clot_exact", False):
+        return True
+
+    def _format_number(self, x):
+        if isinstance(x, complex):
+            return f"({float(x.real)!r}+I*{float(x.imag)!r})"
+        if isinstance(x, float):
+            return repr(float(x))
+        return original(self, x)
+
+    _format_number._clot_exact = True
+    formatter._format_number = _format_number
+    return True
+
+
+install_jit_defaults()
+exact_float_literals()
 
 
 def _jit_kwargs() -> dict:
     """Keyword arguments carrying the project's JIT options, named for this dolfinx."""
     if _V05:
-        return {"form_compiler_params": jit.form_compiler_options(),
+        return {"form_compiler_params": form_compiler_options(),
                 "jit_params": jit.jit_options()}
-    return {"form_compiler_options": jit.form_compiler_options(),
+    return {"form_compiler_options": form_compiler_options(),
             "jit_options": jit.jit_options()}
+
+
+def jit_kwargs(cache=None) -> dict:
+    """Keyword arguments for a direct ``dolfinx.fem.form``/``Expression`` call with the
+    project's options (``cache`` overrides the directory, e.g. to force a cold compile)."""
+    kwargs = _jit_kwargs()
+    key = "jit_params" if _V05 else "jit_options"
+    kwargs[key] = jit.jit_options(cache=cache)
+    return kwargs
 
 
 def _is_cache_hit(compiled) -> bool | None:
@@ -156,7 +269,8 @@ def vector_element(cell, degree: int, family: str = "CG", dim: int | None = None
     if _UFL_ELEMENTS:
         return ufl.VectorElement(family, _ufl_cell(cell), degree, dim=dim)
     import basix.ufl
-    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree, shape=(dim or _gdim(cell),))
+    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree,
+                             shape=(dim or _gdim(cell),))
 
 
 def tensor_element(cell, degree: int, family: str = "CG", shape: tuple[int, int] = (3, 3),
@@ -349,14 +463,20 @@ def set_bc(b, bcs: Sequence, x0=None, alpha: float = 1.0) -> None:
     dolfinx.fem.petsc.set_bc(b, list(bcs), x0, alpha)
 
 
-def value_shape(V) -> tuple[int, ...]:
-    """Value shape of a function space (or of a sub-space, e.g. ``W.sub(0)``): (), (n,) or
-    (m, n). UFL 2022 asks the element, UFL >= 2023.2 the space (the element's own
-    ``value_shape`` became ``reference_value_shape``)."""
-    shape = getattr(V, "value_shape", None)
-    if shape is not None and not callable(shape):
+def value_shape(V_or_element) -> tuple[int, ...]:
+    """Value shape of a function space, a sub-space (``W.sub(0)``) or an element made by this
+    module: (), (n,) or (m, n). UFL 2022 asks the element (``value_shape()``); UFL >= 2023.2
+    the space (a property), and a basix.ufl element gives its ``reference_value_shape`` (the
+    same for the identity-mapped elements of this module)."""
+    obj = V_or_element
+    shape = getattr(obj, "value_shape", None)
+    if callable(shape):  # UFL 2022 element
+        return tuple(shape())
+    if shape is not None:  # UFL >= 2023.2 / dolfinx >= 0.8 space
         return tuple(shape)
-    return tuple(V.ufl_element().value_shape())
+    if hasattr(obj, "reference_value_shape"):  # basix.ufl element
+        return tuple(obj.reference_value_shape)
+    return tuple(obj.ufl_element().value_shape())  # dolfinx 0.5 space
 
 
 # --- meshes -----------------------------------------------------------------------------------

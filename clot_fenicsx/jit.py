@@ -1,7 +1,8 @@
 """FFCx just-in-time compilation options and a registry of compile times.
 
 Every form, Expression and function space of the project is compiled through
-:mod:`clot_fenicsx.compat`, which passes :func:`jit_options` and :func:`form_compiler_options`.
+:mod:`clot_fenicsx.compat`, which passes :func:`jit_options` and
+:func:`clot_fenicsx.compat.form_compiler_options` (whose spelling depends on the FFCx version).
 
 The cache lives in ``<repo>/.jit-cache`` (git-ignored) when the package is used from its
 source tree (editable install), so the serial and the ``mpirun -n 2`` test runs, CI and demos
@@ -10,7 +11,8 @@ location; a non-editable install falls back to ``~/.cache/clot-fenicsx``. Under 
 must see the same directory (``scripts/test.sh`` exports the variable with ``mpirun -x``):
 rank 0 compiles, the others load the compiled module.
 
-This module does not import dolfinx (except in :func:`install_as_dolfinx_defaults`).
+This module does not import dolfinx; :func:`clot_fenicsx.compat.install_jit_defaults` makes
+:func:`jit_options` dolfinx's defaults.
 """
 
 from __future__ import annotations
@@ -29,8 +31,6 @@ __all__ = [
     "CompileTimer",
     "cache_dir",
     "compile_timer",
-    "form_compiler_options",
-    "install_as_dolfinx_defaults",
     "jit_options",
     "repo_root",
 ]
@@ -82,39 +82,6 @@ def jit_options(cache: str | os.PathLike | None = None) -> dict:
         "cffi_libraries": None,
         "timeout": JIT_TIMEOUT,
     }
-
-
-def form_compiler_options() -> dict:
-    """FFCx ``form_compiler_params`` (0.5) / ``form_compiler_options``: float64 kernels.
-
-    A fresh dict on every call: dolfinx 0.5 writes ``scalar_type`` into the dict it is given.
-    FFCx 0.5 spells float64 ``"double"``; later versions take the numpy type.
-    """
-    import numpy as np
-
-    try:
-        from ffcx import __version__ as ffcx_version
-    except ImportError:  # pragma: no cover - only without FEniCSx
-        ffcx_version = "0.5"
-    major, minor = (int(p) for p in ffcx_version.split(".")[:2])
-    if (major, minor) < (0, 7):
-        return {"scalar_type": "double"}
-    return {"scalar_type": np.float64}
-
-
-def install_as_dolfinx_defaults() -> None:
-    """Make :func:`jit_options` dolfinx's defaults too, so that a form compiled by dolfinx
-    itself (e.g. inside ``dolfinx.fem.petsc.LinearProblem``) uses the same cache and flags."""
-    import dolfinx.jit
-
-    defaults = getattr(dolfinx.jit, "DOLFINX_DEFAULT_JIT_PARAMETERS", None)
-    if defaults is None:
-        defaults = getattr(dolfinx.jit, "DOLFINX_DEFAULT_JIT_OPTIONS", None)
-    if defaults is None:  # pragma: no cover - unknown dolfinx
-        return
-    for key, value in jit_options().items():
-        if key in defaults:
-            defaults[key] = (value, defaults[key][1])
 
 
 @dataclasses.dataclass(frozen=True)

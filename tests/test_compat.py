@@ -1,4 +1,6 @@
-"""Tests of clot_fenicsx.compat on dolfinx 0.5 (serially and under mpirun -n 2)."""
+"""Tests of clot_fenicsx.compat on dolfinx 0.5 and 0.9 (serially and under mpirun -n 2)."""
+
+import math
 
 import dolfinx
 import dolfinx.fem
@@ -49,11 +51,16 @@ def test_unit_square_rectangle_box(comm):
         compat.unit_square(comm, 1, 1, diagonal="diagonal")
 
 
+_FFCX_REWRITES_COORDINATE_ELEMENT = compat.DOLFINX_VERSION < (0, 7)
+
+
+@pytest.mark.skipif(not _FFCX_REWRITES_COORDINATE_ELEMENT,
+                    reason="basix coordinate elements (dolfinx >= 0.7) are not rewritten by FFCx")
 def test_meshes_have_equispaced_coordinate_element(comm):
     for msh in (compat.unit_square(comm, 1, 1), compat.box(comm, (0, 0, 0), (1, 1, 1), (1, 1, 1))):
         element = msh.ufl_domain().ufl_coordinate_element()
         assert element.sub_elements()[0].variant() == "equispaced"
-        assert element.value_shape() == (msh.geometry.dim,)
+        assert compat.value_shape(element) == (msh.geometry.dim,)
     # idempotent
     msh = compat.unit_square(comm, 1, 1)
     element = msh.ufl_domain().ufl_coordinate_element()
@@ -63,7 +70,8 @@ def test_meshes_have_equispaced_coordinate_element(comm):
 @pytest.mark.skip_in_parallel  # two cold compiles in private caches; the drift is rank-local
 def test_coordinate_element_fix_stops_signature_drift(tmp_path):
     """On a cache miss FFCx 0.5 rewrites the mesh's coordinate element; without the fix the
-    same form built afterwards has another signature (and is compiled again)."""
+    same form built afterwards has another signature (and is compiled again). With dolfinx
+    >= 0.7 nothing is rewritten: both meshes give stable signatures."""
 
     def mass_form(msh):
         V = compat.function_space(msh, compat.scalar_element(msh, 1))
@@ -73,17 +81,19 @@ def test_coordinate_element_fix_stops_signature_drift(tmp_path):
     def compile_twice(msh, cache):
         """Signatures of two identical forms compiled in sequence into an empty cache, and
         whether the second one was found in the cache."""
-        options = jit.jit_options(cache=cache)
         first, second = mass_form(msh), mass_form(msh)
         sig_first = first.signature()
-        dolfinx.fem.form(first, jit_params=options)
+        dolfinx.fem.form(first, **compat.jit_kwargs(cache=cache))
         sig_second = second.signature()
-        hit = dolfinx.fem.form(second, jit_params=options).code == (None, None)
+        hit = dolfinx.fem.form(second, **compat.jit_kwargs(cache=cache)).code == (None, None)
         return sig_first, sig_second, hit
 
     raw = dolfinx.mesh.create_unit_square(MPI.COMM_SELF, 2, 2)
     before, after, hit = compile_twice(raw, tmp_path / "raw")
-    assert before != after and not hit, "FFCx no longer rewrites the coordinate element?"
+    if _FFCX_REWRITES_COORDINATE_ELEMENT:
+        assert before != after and not hit, "FFCx no longer rewrites the coordinate element?"
+    else:
+        assert before == after and hit
 
     fixed = compat.unit_square(MPI.COMM_SELF, 2, 2)
     before, after, hit = compile_twice(fixed, tmp_path / "fixed")
@@ -110,11 +120,12 @@ def test_function_space_dofs(mesh):
     n_p2 = 9 * 9
     P1 = compat.scalar_element(mesh, 1)
     P2v = compat.vector_element(mesh, 2)
-    assert P2v.value_shape() == (2,)
-    assert compat.vector_element("triangle", 1, dim=3).value_shape() == (3,)
+    assert compat.value_shape(P2v) == (2,)
+    assert compat.value_shape(compat.vector_element("triangle", 1, dim=3)) == (3,)
     T = compat.tensor_element(mesh, 1, family="DG", shape=(3, 3))
-    assert T.value_shape() == (3, 3)
-    assert compat.tensor_element(mesh, 0, family="DG", symmetry=True).value_shape() == (3, 3)
+    assert compat.value_shape(T) == (3, 3)
+    symmetric = compat.tensor_element(mesh, 0, family="DG", symmetry=True)
+    assert compat.value_shape(symmetric) == (3, 3)
     assert num_global_dofs(compat.function_space(mesh, P1)) == n_vertices
     assert num_global_dofs(compat.function_space(mesh, P2v)) == 2 * n_p2
     W = compat.function_space(mesh, compat.mixed_element([P2v, P1, P1]))
@@ -203,6 +214,19 @@ def test_quadrature_function_from_expression_integrates_like_the_integrand(comm,
     assert from_q == pytest.approx(exact, rel=1e-2) and from_q != pytest.approx(exact, rel=1e-9)
 
 
+def test_float_literals_are_compiled_exactly(mesh):
+    """Literals that need 17 significant digits reach the kernel unrounded (FFCx 0.9 prints
+    16 unless compat.exact_float_literals is in force)."""
+    assert compat.exact_float_literals()
+    one = dolfinx.fem.Constant(mesh, 1.0)
+    literals = [math.sqrt(216.0), 0.1 + 0.2, 1.0 / 3.0, 297.0 / 175.0, -2.0 / 3.0 * 1e-7]
+    assert repr(literals[0]) != f"{literals[0]:.16}"  # the data need the 17th digit
+    X = compat.quadrature_points(mesh.topology.cell_type, 1)
+    expr = compat.expression(ufl.as_vector([one * v for v in literals]), X, name="literals")
+    values = compat.evaluate_expression_on_cells(expr, np.array([0], dtype=np.int32), mesh=mesh)
+    assert values[0, 0].tolist() == literals  # bit for bit
+
+
 # --- plotting and gmsh ------------------------------------------------------------------------
 
 def test_vtk_mesh(mesh):
@@ -255,7 +279,9 @@ def test_model_to_mesh_rectangle_with_physical_groups(comm):
 
     assert num_global_cells(msh) == 2 * nx * ny
     assert msh.geometry.dim == 2
-    assert msh.ufl_domain().ufl_coordinate_element().sub_elements()[0].variant() == "equispaced"
+    if _FFCX_REWRITES_COORDINATE_ELEMENT:
+        element = msh.ufl_domain().ufl_coordinate_element()
+        assert element.sub_elements()[0].variant() == "equispaced"
     n_owned_cells = msh.topology.index_map(2).size_local
     owned = cell_tags.indices < n_owned_cells
     assert global_sum(comm, int(np.count_nonzero(cell_tags.values[owned] == CLOT))) == 2 * nx * ny

@@ -103,23 +103,25 @@ def test_every_rank_uses_the_same_cache(comm):
 
 
 def test_jit_options_are_dolfinx_and_ffcx_options():
-    import dolfinx.jit
-    import ffcx.parameters
+    import numpy as np
+
+    from clot_fenicsx import compat
 
     options = jit.jit_options()
-    assert set(options) == set(dolfinx.jit.DOLFINX_DEFAULT_JIT_PARAMETERS)
+    assert set(options) == set(compat.dolfinx_jit_defaults())
     assert options["cffi_extra_compile_args"] == ["-O2", "-g0", "-fno-math-errno"]
     assert jit.jit_options() is not jit.jit_options()  # dolfinx may write into it
-    assert set(jit.form_compiler_options()) <= set(ffcx.parameters.FFCX_DEFAULT_PARAMETERS)
-    assert jit.form_compiler_options() == {"scalar_type": "double"}  # float64 in FFCx 0.5
+    fc = compat.form_compiler_options()
+    assert set(fc) <= set(compat.ffcx_default_options())
+    assert compat.form_compiler_options() is not fc
+    # float64 kernels, spelled "double" by FFCx 0.5 and as the numpy type later
+    assert fc == {"scalar_type": "double" if compat.DOLFINX_VERSION < (0, 6) else np.float64}
 
 
 def test_compat_makes_the_project_options_dolfinx_defaults():
-    import dolfinx.jit
+    from clot_fenicsx import compat  # importing it installs the defaults
 
-    import clot_fenicsx.compat  # noqa: F401  (installs the defaults)
-
-    merged = dolfinx.jit.get_parameters()
+    merged = compat.merged_jit_options()
     assert merged["cache_dir"] == Path(jit.cache_dir())
     assert merged["cffi_extra_compile_args"] == list(jit.COMPILE_ARGS)
 
@@ -141,15 +143,21 @@ def test_compile_timer_records_slowest_first():
 
 # --- environment --------------------------------------------------------------------------------
 
-def test_fenicsx_stack_comes_from_debian():
+def test_fenicsx_stack_comes_from_the_base_python():
+    """numpy, mpi4py, petsc4py and dolfinx are the base Python's (Debian's /usr/lib, or the
+    FEniCSx environment of ``setup.sh --no-apt``), never wheels inside the venv."""
     import dolfinx
     import mpi4py
     import numpy
     import petsc4py
 
-    for module in (numpy, mpi4py, petsc4py, dolfinx):
-        assert module.__file__.startswith("/usr/lib/"), (module.__name__, module.__file__)
     assert sys.prefix != sys.base_prefix, "tests should run in the project's .venv"
+    for module in (numpy, mpi4py, petsc4py, dolfinx):
+        assert not module.__file__.startswith(sys.prefix + os.sep), (module.__name__,
+                                                                    module.__file__)
+    if (ROOT / ".venv" / "pyvenv.cfg").is_file() and sys.base_prefix == "/usr":
+        for module in (numpy, mpi4py, petsc4py, dolfinx):  # Debian's packages
+            assert module.__file__.startswith("/usr/lib/"), (module.__name__, module.__file__)
 
 
 @pytest.mark.skip_in_parallel

@@ -23,6 +23,8 @@ it halves when the steps are halved; 20 or 80 elements give the same errors).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from helpers import SubField, global_max, integral, tagged_rectangle
@@ -58,7 +60,14 @@ def time_factors():
 
 @pytest.fixture(scope="module")
 def consolidation():
-    """Run the column once; returns {T: (max pressure error / p0, U_h, U)} and the first step."""
+    return run_consolidation()
+
+
+@functools.cache
+def run_consolidation():
+    """Run the column once per process (the cross-version record reuses it); returns
+    ({T: (max pressure error / p0, U_h, U)}, the first step's error, the reaction force of
+    every step): plain numbers, no PETSc object outlives the run."""
     model = NeoHookeanSolid(MU, LMBDA, K, n_0S=0.5)
     HA = model.constrained_modulus
     c = K * HA
@@ -92,7 +101,7 @@ def consolidation():
                 settlement = -integral(msh, pb.forms.u[1], top) / WIDTH
                 results[Tc] = (err, settlement / s_final, U_series(T))
     sim.close()
-    return results, first, sim
+    return results, first, np.array([r.force for r in sim.records])
 
 
 def test_undrained_first_step(consolidation):
@@ -119,7 +128,6 @@ def test_degree_of_consolidation(consolidation, T):
 
 def test_reaction_equals_load(consolidation):
     """The bottom reaction balances the applied load (per unit thickness) at every step."""
-    _, _, sim = consolidation
+    _, _, forces = consolidation
     p0 = 1e-4 * (LMBDA + 2 * MU)
-    forces = np.array([r.force for r in sim.records])
     assert np.max(np.abs(forces - p0 * WIDTH)) < 1e-8 * p0 * WIDTH
