@@ -16,7 +16,7 @@ these helpers instead of the version-dependent dolfinx, UFL, basix or FFCx API:
 * quadrature and interpolation points: :func:`quadrature_rule`, :func:`quadrature_points`,
   :func:`interpolation_points`;
 * meshes, always with :func:`stabilize_coordinate_element` applied: :func:`unit_square`,
-  :func:`rectangle`, :func:`box`, :func:`model_to_mesh`;
+  :func:`rectangle`, :func:`box`, :func:`model_to_mesh`; :func:`coordinate_element_is_stable`;
 * mesh and dofmap arrays: :func:`local_cells`, :func:`geometry_dofmap`, :func:`cell_dofs`,
   :func:`vtk_mesh`;
 * PETSc vectors and Dirichlet conditions: :func:`petsc_vector`, :func:`apply_lifting`,
@@ -47,6 +47,7 @@ __all__ = [
     "apply_lifting",
     "box",
     "cell_dofs",
+    "coordinate_element_is_stable",
     "dolfinx_jit_defaults",
     "evaluate_expression_on_cells",
     "exact_float_literals",
@@ -346,9 +347,36 @@ def expression(ufl_expr, points: np.ndarray, name: str | None = None):
     with the project's JIT options, timed under ``name``."""
     points = np.asarray(points, dtype=np.float64)
     with jit.compile_timer.measure(name or "expression", "expression") as rec:
+        if not _V05:
+            ufl_expr = _without_variables(ufl_expr)
         compiled = dolfinx.fem.Expression(ufl_expr, points, **_jit_kwargs())
         rec.cache_hit = _is_cache_hit(compiled)
     return compiled
+
+
+def _without_variables(ufl_expr):
+    """``ufl_expr`` with its derivatives applied and its ``ufl.variable`` labels removed.
+
+    FFCx >= 0.8 hashes an Expression with UFL >= 2023's ``compute_expression_signature``,
+    which identifies a variable's label by its global creation count: the same expression
+    built twice in one process (after other variables were made) gets another signature and
+    is compiled again (FFCx 0.5 numbered labels in order of appearance). FFCx itself lowers
+    the algebra and applies the derivatives first, then ignores variables, so doing it here
+    changes nothing in the generated code, only makes its signature stable.
+    """
+    from ufl.algorithms.apply_algebra_lowering import apply_algebra_lowering
+    from ufl.algorithms.apply_derivatives import apply_derivatives
+    from ufl.corealg.map_dag import map_expr_dag
+    from ufl.corealg.multifunction import MultiFunction
+
+    class _StripVariables(MultiFunction):  # over the DAG: each node once (UFL's
+        expr = MultiFunction.reuse_if_untouched  # strip_variables walks the tree)
+
+        def variable(self, o, operand, label):
+            return operand
+
+    lowered = apply_derivatives(apply_algebra_lowering(ufl_expr))
+    return map_expr_dag(_StripVariables(), lowered)
 
 
 def evaluate_expression_on_cells(expr, cells: np.ndarray | None = None,
@@ -357,12 +385,15 @@ def evaluate_expression_on_cells(expr, cells: np.ndarray | None = None,
     all owned and ghost cells), shaped ``(num_cells, num_points, *value_shape)``.
 
     Tensor components are row-major, as in a blocked quadrature space's ``x.array``.
-    ``mesh`` (the dolfinx Mesh) is needed only by dolfinx >= 0.8.
+    ``mesh`` (the dolfinx Mesh) is taken from the expression's domain when not given.
     """
     if getattr(expr, "argument_function_space", None) is not None:
         raise ValueError("evaluate_expression_on_cells: the Expression has an Argument")
     if mesh is None:
-        mesh = expr.ufl_expression.ufl_domain().ufl_cargo()
+        domain = ufl.domain.extract_unique_domain(expr.ufl_expression)
+        mesh = domain.ufl_cargo()
+        if _V08 and not hasattr(mesh, "_cpp_object"):  # the C++ mesh: wrap it as eval wants
+            mesh = dolfinx.mesh.Mesh(mesh, domain)
     if cells is None:
         cells = local_cells(mesh)
     cells = np.asarray(cells, dtype=np.int32)
@@ -430,7 +461,22 @@ def vtk_mesh(V_or_mesh, dim: int | None = None, entities=None):
     create = dolfinx.plot.create_vtk_mesh if _UFL_ELEMENTS else dolfinx.plot.vtk_mesh
     if isinstance(V_or_mesh, dolfinx.fem.FunctionSpace):
         return create(V_or_mesh, entities=entities)
-    return create(V_or_mesh, dim, entities)
+    tdim = V_or_mesh.topology.dim
+    if dim is not None and dim != tdim:  # dolfinx >= 0.8 no longer computes it on demand
+        V_or_mesh.topology.create_connectivity(dim, tdim)
+    topology, cell_types, x = create(V_or_mesh, dim, entities)
+    # dolfinx >= 0.8 calls every cell a VTK Lagrange cell; a cell with only its vertices as
+    # nodes is the same as the linear VTK cell dolfinx 0.5 names, which is returned here
+    if cell_types.size:
+        nodes = int(topology[0])
+        linear = _VTK_LINEAR_OF_LAGRANGE.get(int(cell_types[0]))
+        if linear is not None and nodes == linear[1]:
+            cell_types = np.full_like(cell_types, linear[0])
+    return topology, cell_types, x
+
+
+#: VTK Lagrange cell type -> (linear VTK cell type, its number of vertices)
+_VTK_LINEAR_OF_LAGRANGE = {68: (3, 2), 69: (5, 3), 70: (9, 4), 71: (10, 4), 72: (12, 8)}
 
 
 # --- PETSc vectors, Dirichlet lifting, value shapes ------------------------------------------
@@ -466,16 +512,22 @@ def set_bc(b, bcs: Sequence, x0=None, alpha: float = 1.0) -> None:
 def value_shape(V_or_element) -> tuple[int, ...]:
     """Value shape of a function space, a sub-space (``W.sub(0)``) or an element made by this
     module: (), (n,) or (m, n). UFL 2022 asks the element (``value_shape()``); UFL >= 2023.2
-    the space (a property), and a basix.ufl element gives its ``reference_value_shape`` (the
-    same for the identity-mapped elements of this module)."""
+    the space (a property), and a basix.ufl element the shape its pull-back gives."""
     obj = V_or_element
     shape = getattr(obj, "value_shape", None)
     if callable(shape):  # UFL 2022 element
         return tuple(shape())
     if shape is not None:  # UFL >= 2023.2 / dolfinx >= 0.8 space
         return tuple(shape)
-    if hasattr(obj, "reference_value_shape"):  # basix.ufl element
-        return tuple(obj.reference_value_shape)
+    if hasattr(obj, "pullback"):
+        # basix.ufl element: the physical shape on a cell of its own dimension (a symmetric
+        # tensor element stores 6 of its 3 x 3 values)
+        import basix.ufl
+
+        cell = obj.cell
+        domain = ufl.Mesh(basix.ufl.element("Lagrange", cell.cellname(), 1,
+                                            shape=(cell.topological_dimension(),)))
+        return tuple(obj.pullback.physical_value_shape(obj, domain))
     return tuple(obj.ufl_element().value_shape())  # dolfinx 0.5 space
 
 
@@ -503,6 +555,16 @@ def stabilize_coordinate_element(mesh):
                                    element.quadrature_scheme(), variant="equispaced")
     domain._ufl_coordinate_element = ufl.VectorElement(equispaced)
     return mesh
+
+
+def coordinate_element_is_stable(mesh) -> bool:
+    """True when forms on ``mesh`` get signatures that do not drift with the JIT cache: in
+    dolfinx 0.5 when :func:`stabilize_coordinate_element` was applied (equispaced variant);
+    always with basix coordinate elements (dolfinx >= 0.7), which FFCx does not rewrite."""
+    if not _UFL_ELEMENTS:
+        return True
+    sub_element = getattr(mesh.ufl_domain().ufl_coordinate_element(), "_sub_element", None)
+    return getattr(sub_element, "_variant", None) == "equispaced"
 
 
 _DIAGONALS = {"right", "left", "crossed", "left_right", "right_left"}

@@ -176,4 +176,5 @@ def test_command_options():
 def test_compile_probe_warm():
     """In this (warm) process the probe finds every form in the cache."""
     result = bench.compile_probe(cells=2)
-    assert result["builds"] > 0 and result["compiled"] == 0
+    assert result["builds"] > 0 and result["compiled"] == 0, [
+        (r["name"], r["kind"]) for r in result["slowest"] if r["cache_hit"] is False]

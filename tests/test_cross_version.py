@@ -30,8 +30,8 @@ def test_record_is_complete_and_sane(record):
     tz = record["terzaghi"]
     assert all(0 < e < 0.02 for e in tz["p_error"]) and tz["first_step_error"][0] < 1e-3
     ns = record["notched_strip"]
-    assert len(ns["force"]) == 7 and ns["force"][0] == 0.0
-    assert np.all(np.diff(ns["force"]) > 0)  # the rising branch, before the peak
+    assert len(ns["force"]) == 6 and ns["u"] == pytest.approx([0.25 * k for k in range(1, 7)])
+    assert ns["force"][0] > 0 and np.all(np.diff(ns["force"]) > 0)  # rising, before the peak
     on_disk = json.loads(cross_version.record_path().read_text())
     assert on_disk["versions"]["dolfinx"] == dolfinx.__version__
     assert cross_version.compare(on_disk, record) and all(

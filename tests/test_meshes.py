@@ -16,6 +16,7 @@ import pytest
 from mpi4py import MPI
 
 import meshes
+from clot_fenicsx import compat
 from meshes import double_edge_crack, plate_hole, single_edge_crack
 from meshes.common import MeshSizes, RefinementBox, SpecimenError, build_specimen
 
@@ -143,8 +144,7 @@ def test_specimen_basics(specimen):
     assert mesh.topology.cell_type.name == "triangle"
     assert specimen.thickness == 6.5
     # coordinate element stabilised (compat.stabilize_coordinate_element)
-    sub = mesh.ufl_domain().ufl_coordinate_element().sub_elements()[0]
-    assert getattr(sub, "_variant", None) == "equispaced"
+    assert compat.coordinate_element_is_stable(mesh)
     assert specimen.dimensions == type(specimen.dimensions)()  # the documented defaults
 
 
