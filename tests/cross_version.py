@@ -15,9 +15,12 @@ The record holds
 * ``notched_strip``: the force history of a quick coupled run of the 5 x 5 mm notched half strip
   (10 x 10 cells, ``FRACTURE_REGULARISATION``), the first six steps of ``test_softening``'s run.
 
-Agreement of a quantity is normwise: max_k |a_k - b_k| / max_k |b_k| (so a curve passing
-through zero is compared at the scale of the curve). Required: 1e-8 for the material point,
-1e-6 for the coupled histories (``TOLERANCES``).
+Agreement of a quantity is normwise: max_k |a_k - b_k| / max(max_k |b_k|, floor) (so a curve
+passing through zero is compared at the scale of the curve). Required: 1e-8 for the material
+point, 1e-6 for the coupled histories (``TOLERANCES``). The floor is 0 except for the Terzaghi
+pressure errors (``FLOORS``): they are fractions of the load p0, and the first step's is
+round-off (~4e-13 p0 on both versions), so they are compared on the scale of p0 (floor 1): a
+difference of 1e-6 means 1e-6 p0 in the pressure.
 """
 
 from __future__ import annotations
@@ -32,6 +35,9 @@ import numpy as np
 
 #: required normwise relative agreement of each group of the record
 TOLERANCES = {"material_point": 1e-8, "terzaghi": 1e-6, "notched_strip": 1e-6}
+
+#: (group, quantity) -> the scale below which differences are not made relative (see above)
+FLOORS = {("terzaghi", "p_error"): 1.0, ("terzaghi", "first_step_error"): 1.0}
 
 #: environment variable naming the directory of the records (default <repo>/.cross-version)
 DIR_ENV = "CLOT_FENICSX_XVERSION_DIR"
@@ -147,7 +153,8 @@ def compare(a: dict, b: dict) -> list[tuple[str, str, float, float]]:
                 raise ValueError(f"{group}.{name}: shapes {x.shape} vs {y.shape}")
             if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
                 raise ValueError(f"{group}.{name}: not finite")
-            scale = float(np.max(np.abs(y))) if y.size else 0.0
+            scale = max(float(np.max(np.abs(y))) if y.size else 0.0,
+                        FLOORS.get((group, name), 0.0))
             diff = float(np.max(np.abs(x - y))) if x.size else 0.0
             rel = diff / scale if scale > 0 else (0.0 if diff == 0 else math.inf)
             rows.append((group, name, rel, tol))
