@@ -18,7 +18,7 @@ these helpers instead of the version-dependent dolfinx, UFL, basix or FFCx API:
 * meshes, always with :func:`stabilize_coordinate_element` applied: :func:`unit_square`,
   :func:`rectangle`, :func:`box`, :func:`model_to_mesh`; :func:`coordinate_element_is_stable`;
 * mesh and dofmap arrays: :func:`local_cells`, :func:`geometry_dofmap`, :func:`cell_dofs`,
-  :func:`vtk_mesh`;
+  :func:`entities_to_geometry`, :func:`vtk_mesh`;
 * PETSc vectors and Dirichlet conditions: :func:`petsc_vector`, :func:`apply_lifting`,
   :func:`set_bc`.
 
@@ -49,6 +49,7 @@ __all__ = [
     "cell_dofs",
     "coordinate_element_is_stable",
     "dolfinx_jit_defaults",
+    "entities_to_geometry",
     "evaluate_expression_on_cells",
     "exact_float_literals",
     "expression",
@@ -443,6 +444,21 @@ def geometry_dofmap(mesh) -> np.ndarray:
     if hasattr(dofmap, "links"):  # 0.5-0.6: AdjacencyList
         return dofmap.array.reshape(dofmap.num_nodes, -1)
     return np.asarray(dofmap)
+
+
+def entities_to_geometry(mesh, dim: int, entities) -> np.ndarray:
+    """Geometry node indices (into ``mesh.geometry.x``) of local ``entities`` of dimension
+    ``dim``, (num_entities, nodes_per_entity); (0, 0) for no entity (dolfinx 0.9 dies of a
+    floating-point exception on an empty list, as happens on a rank that has none)."""
+    from dolfinx import cpp
+
+    entities = np.asarray(entities, dtype=np.int32)
+    if entities.size == 0:
+        return np.zeros((0, 0), dtype=np.int32)
+    if dim != mesh.topology.dim:
+        mesh.topology.create_connectivity(dim, mesh.topology.dim)
+    cpp_mesh = getattr(mesh, "_cpp_object", None) or getattr(mesh, "_mesh", None) or mesh
+    return np.asarray(cpp.mesh.entities_to_geometry(cpp_mesh, dim, entities, False))
 
 
 def cell_dofs(V) -> np.ndarray:

@@ -416,22 +416,9 @@ def _forms_of(problem):
     return getattr(problem, "forms", problem)
 
 
-def _cpp_mesh(mesh):
-    """The C++ mesh behind a dolfinx Mesh (``_mesh`` in 0.5-0.6, ``_cpp_object`` later)."""
-    for name in ("_cpp_object", "_mesh"):
-        if hasattr(mesh, name):
-            return getattr(mesh, name)
-    return mesh
-
-
 def _facet_nodes(mesh, facets) -> np.ndarray:
     """Geometry node coordinates (n, 2) of the given local facets (owned and ghost)."""
-    from dolfinx import cpp
-
-    fdim = mesh.topology.dim - 1
-    mesh.topology.create_connectivity(fdim, mesh.topology.dim)
-    nodes = cpp.mesh.entities_to_geometry(_cpp_mesh(mesh), fdim, np.asarray(facets, dtype=np.int32),
-                                          False)
+    nodes = compat.entities_to_geometry(mesh, mesh.topology.dim - 1, facets)
     return mesh.geometry.x[np.unique(nodes.ravel()), :2] if nodes.size else np.zeros((0, 2))
 
 
@@ -450,14 +437,12 @@ def _hole_radius(mesh, facets, centre) -> tuple[float, float]:
 
 def _mean_facet_length(mesh, facets) -> float:
     """Mean length (mm) of the owned facets among ``facets``, over all ranks."""
-    from dolfinx import cpp
-
     fdim = mesh.topology.dim - 1
     n_owned = mesh.topology.index_map(fdim).size_local
     owned = np.asarray(facets, dtype=np.int32)
     owned = owned[owned < n_owned]
     if owned.size:
-        nodes = cpp.mesh.entities_to_geometry(_cpp_mesh(mesh), fdim, owned, False)
+        nodes = compat.entities_to_geometry(mesh, fdim, owned)
         X = mesh.geometry.x
         length = float(np.sum(np.linalg.norm(X[nodes[:, 1]] - X[nodes[:, 0]], axis=1)))
     else:

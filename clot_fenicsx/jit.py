@@ -71,8 +71,8 @@ def cache_dir() -> Path:
 def jit_options(cache: str | os.PathLike | None = None) -> dict:
     """dolfinx ``jit_params`` (0.5) / ``jit_options`` (>= 0.6): a fresh dict on every call.
 
-    Keys are those of ``dolfinx.jit.DOLFINX_DEFAULT_JIT_PARAMETERS``. ``cache`` overrides the
-    directory (tests use it to force a cold compile).
+    Keys are those of dolfinx's default table (``compat.dolfinx_jit_defaults()``). ``cache``
+    overrides the directory (tests use it to force a cold compile).
     """
     return {
         "cache_dir": str(Path(cache) if cache is not None else cache_dir()),
