@@ -1,25 +1,31 @@
 """The one module behind which every dolfinx call whose API changed between 0.5 and 0.9 lives.
 
-The project is developed and tested on Debian 12's dolfinx 0.5.2 (basix 0.5.1, FFCx 0.5.0,
-UFL 2022.2). Each helper has a 0.5 branch (tested) and, where it was cheap, a branch for
-dolfinx >= 0.7 with basix.ufl elements (written for the planned Debian 13 / dolfinx 0.9 lane,
-untested here). Everything else in the package calls these helpers instead of dolfinx:
+The project runs on Debian 12's dolfinx 0.5.2 (basix 0.5.1, FFCx 0.5.0, UFL 2022.2) and on
+Debian 13's dolfinx 0.9.0 (basix 0.9, FFCx 0.9, UFL 2024.2); CI tests both. Each helper
+dispatches on :data:`DOLFINX_VERSION`. Everything else in the package (and the tests) calls
+these helpers instead of the version-dependent dolfinx, UFL, basix or FFCx API:
 
 * elements: :func:`scalar_element`, :func:`vector_element`, :func:`tensor_element`,
-  :func:`quadrature_element`, :func:`mixed_element`;
+  :func:`quadrature_element`, :func:`mixed_element`, :func:`value_shape`;
 * spaces, forms, expressions, all compiled with the project's JIT options and recorded by
   :data:`clot_fenicsx.jit.compile_timer`: :func:`function_space`, :func:`form`,
   :func:`expression`, :func:`evaluate_expression_on_cells`;
+* JIT options: :func:`form_compiler_options`, :func:`jit_kwargs`, :func:`install_jit_defaults`,
+  :func:`dolfinx_jit_defaults`, :func:`merged_jit_options`, :func:`ffcx_default_options`, and
+  :func:`exact_float_literals` (FFCx 0.9 rounds literals of generated code to 16 digits);
 * quadrature and interpolation points: :func:`quadrature_rule`, :func:`quadrature_points`,
   :func:`interpolation_points`;
 * meshes, always with :func:`stabilize_coordinate_element` applied: :func:`unit_square`,
-  :func:`rectangle`, :func:`box`, :func:`model_to_mesh`;
+  :func:`rectangle`, :func:`box`, :func:`model_to_mesh`; :func:`coordinate_element_is_stable`;
 * mesh and dofmap arrays: :func:`local_cells`, :func:`geometry_dofmap`, :func:`cell_dofs`,
-  :func:`vtk_mesh`.
+  :func:`entities_to_geometry`, :func:`vtk_mesh`;
+* PETSc vectors and Dirichlet conditions: :func:`petsc_vector`, :func:`apply_lifting`,
+  :func:`set_bc`.
 
 Importing this module makes :func:`clot_fenicsx.jit.jit_options` dolfinx's JIT defaults too
-(:func:`clot_fenicsx.jit.install_as_dolfinx_defaults`), so that a form compiled inside dolfinx
-itself lands in the same cache with the same flags.
+(:func:`install_jit_defaults`), so that a form compiled inside dolfinx itself lands in the
+same cache with the same flags, and makes FFCx print float literals exactly
+(:func:`exact_float_literals`).
 """
 
 from __future__ import annotations
@@ -38,25 +44,38 @@ from clot_fenicsx import jit
 
 __all__ = [
     "DOLFINX_VERSION",
+    "apply_lifting",
     "box",
     "cell_dofs",
+    "coordinate_element_is_stable",
+    "dolfinx_jit_defaults",
+    "entities_to_geometry",
     "evaluate_expression_on_cells",
+    "exact_float_literals",
     "expression",
+    "ffcx_default_options",
     "form",
+    "form_compiler_options",
     "function_space",
     "geometry_dofmap",
+    "install_jit_defaults",
     "interpolation_points",
+    "jit_kwargs",
     "local_cells",
+    "merged_jit_options",
     "mixed_element",
     "model_to_mesh",
+    "petsc_vector",
     "quadrature_element",
     "quadrature_points",
     "quadrature_rule",
     "rectangle",
     "scalar_element",
+    "set_bc",
     "stabilize_coordinate_element",
     "tensor_element",
     "unit_square",
+    "value_shape",
     "vector_element",
     "vtk_mesh",
 ]
@@ -73,16 +92,116 @@ _V05 = DOLFINX_VERSION < (0, 6)
 _UFL_ELEMENTS = DOLFINX_VERSION < (0, 7)
 _V08 = DOLFINX_VERSION >= (0, 8)
 
-jit.install_as_dolfinx_defaults()
+
+# --- JIT options ------------------------------------------------------------------------------
+
+def form_compiler_options() -> dict:
+    """FFCx options of the project (``form_compiler_params`` in 0.5): float64 kernels, which
+    FFCx 0.5 spells ``"double"`` and later versions as the numpy type. A fresh dict on every
+    call: dolfinx 0.5 writes into the dict it is given."""
+    if _V05:
+        return {"scalar_type": "double"}
+    return {"scalar_type": np.float64}
+
+
+def dolfinx_jit_defaults() -> dict:
+    """dolfinx's table of default JIT options, ``{name: (value, description)}``."""
+    import dolfinx.jit
+
+    for name in ("DOLFINX_DEFAULT_JIT_PARAMETERS", "DOLFINX_DEFAULT_JIT_OPTIONS"):
+        table = getattr(dolfinx.jit, name, None)
+        if table is not None:
+            return table
+    raise RuntimeError(f"dolfinx {dolfinx.__version__}: no table of default JIT options")
+
+
+def merged_jit_options() -> dict:
+    """The JIT options dolfinx uses when a call passes none (defaults, then JSON files)."""
+    import dolfinx.jit
+
+    if _V05:
+        return dolfinx.jit.get_parameters()
+    return dolfinx.jit.get_options()
+
+
+def ffcx_default_options() -> dict:
+    """FFCx's table of default options, ``{name: (value, description)}``."""
+    if _V05:
+        import ffcx.parameters
+
+        return ffcx.parameters.FFCX_DEFAULT_PARAMETERS
+    import ffcx.options
+
+    return ffcx.options.FFCX_DEFAULT_OPTIONS
+
+
+def install_jit_defaults() -> None:
+    """Make :func:`clot_fenicsx.jit.jit_options` dolfinx's defaults, so that a form compiled
+    by dolfinx itself (e.g. inside ``dolfinx.fem.petsc.LinearProblem``) uses the same cache
+    and flags."""
+    defaults = dolfinx_jit_defaults()
+    for key, value in jit.jit_options().items():
+        if key in defaults:
+            defaults[key] = (value, defaults[key][1])
+
+
+def exact_float_literals() -> bool:
+    """Make FFCx (>= 0.8) write float literals of generated C code with all the digits of
+    their float64 value; returns True when FFCx's code printer is (now) exact.
+
+    FFCx 0.8-0.9 prints every literal and table value with 16 significant digits
+    (``f"{x:.16}"`` in ``CFormatter._format_number``), which rounds float64 values that need
+    17, e.g. sqrt(216) = 14.696938456699069 becomes 14.69693845669907 (1.2e-16 relative). FFCx
+    0.5 prints ``repr(x)`` (shortest round trip). Most results do not notice; ill-conditioned
+    ones do: the inverse Langevin function near locking amplifies a one-ulp change of its
+    argument by 1/(1 - x) (1e-13 at x = 0.999). Printing ``repr`` as FFCx 0.5 does keeps the
+    compiled kernels' constants identical on both versions. No-op for FFCx 0.5.
+    """
+    if _V05:
+        return True
+    try:
+        from ffcx.codegeneration.C import c_implementation
+    except ImportError:  # pragma: no cover - another FFCx layout
+        return False
+    formatter = getattr(c_implementation, "CFormatter", None)
+    original = getattr(formatter, "_format_number", None)
+    if original is None:  # pragma: no cover - another FFCx layout
+        return False
+    if getattr(original, "_clot_exact", False):
+        return True
+
+    def _format_number(self, x):
+        if isinstance(x, complex):
+            return f"({float(x.real)!r}+I*{float(x.imag)!r})"
+        if isinstance(x, float):
+            return repr(float(x))
+        return original(self, x)
+
+    _format_number._clot_exact = True
+    formatter._format_number = _format_number
+    return True
+
+
+install_jit_defaults()
+exact_float_literals()
 
 
 def _jit_kwargs() -> dict:
     """Keyword arguments carrying the project's JIT options, named for this dolfinx."""
     if _V05:
-        return {"form_compiler_params": jit.form_compiler_options(),
+        return {"form_compiler_params": form_compiler_options(),
                 "jit_params": jit.jit_options()}
-    return {"form_compiler_options": jit.form_compiler_options(),
+    return {"form_compiler_options": form_compiler_options(),
             "jit_options": jit.jit_options()}
+
+
+def jit_kwargs(cache=None) -> dict:
+    """Keyword arguments for a direct ``dolfinx.fem.form``/``Expression`` call with the
+    project's options (``cache`` overrides the directory, e.g. to force a cold compile)."""
+    kwargs = _jit_kwargs()
+    key = "jit_params" if _V05 else "jit_options"
+    kwargs[key] = jit.jit_options(cache=cache)
+    return kwargs
 
 
 def _is_cache_hit(compiled) -> bool | None:
@@ -118,12 +237,22 @@ def _ufl_cell(cell):
 
 
 def _gdim(cell) -> int:
+    """Geometric dimension of a mesh; for a cell (which in UFL >= 2023.2 has none of its own),
+    that of a mesh of such cells embedded in their own dimension (the topological one)."""
     if hasattr(cell, "geometry"):
         return cell.geometry.dim
-    return _ufl_cell(cell).geometric_dimension()
+    c = _ufl_cell(cell)
+    if hasattr(c, "geometric_dimension"):  # UFL 2022
+        return c.geometric_dimension()
+    return c.topological_dimension()
 
 
 # --- elements ---------------------------------------------------------------------------------
+
+def _basix_family(family: str) -> str:
+    """basix.ufl's name of a UFL family name ("CG" is deprecated there)."""
+    return {"CG": "Lagrange", "Q": "Lagrange"}.get(family, family)
+
 
 def scalar_element(cell, degree: int, family: str = "CG"):
     """Scalar element; ``cell`` is a name ("triangle"), ufl.Cell, CellType or a mesh."""
@@ -132,7 +261,7 @@ def scalar_element(cell, degree: int, family: str = "CG"):
     if _UFL_ELEMENTS:
         return ufl.FiniteElement(family, _ufl_cell(cell), degree)
     import basix.ufl
-    return basix.ufl.element(family, _cell_name(cell), degree)
+    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree)
 
 
 def vector_element(cell, degree: int, family: str = "CG", dim: int | None = None):
@@ -142,7 +271,8 @@ def vector_element(cell, degree: int, family: str = "CG", dim: int | None = None
     if _UFL_ELEMENTS:
         return ufl.VectorElement(family, _ufl_cell(cell), degree, dim=dim)
     import basix.ufl
-    return basix.ufl.element(family, _cell_name(cell), degree, shape=(dim or _gdim(cell),))
+    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree,
+                             shape=(dim or _gdim(cell),))
 
 
 def tensor_element(cell, degree: int, family: str = "CG", shape: tuple[int, int] = (3, 3),
@@ -156,7 +286,7 @@ def tensor_element(cell, degree: int, family: str = "CG", shape: tuple[int, int]
         return ufl.TensorElement(family, _ufl_cell(cell), degree, shape=tuple(shape),
                                  symmetry=symmetry)
     import basix.ufl
-    return basix.ufl.element(family, _cell_name(cell), degree, shape=tuple(shape),
+    return basix.ufl.element(_basix_family(family), _cell_name(cell), degree, shape=tuple(shape),
                              symmetry=symmetry)
 
 
@@ -218,9 +348,36 @@ def expression(ufl_expr, points: np.ndarray, name: str | None = None):
     with the project's JIT options, timed under ``name``."""
     points = np.asarray(points, dtype=np.float64)
     with jit.compile_timer.measure(name or "expression", "expression") as rec:
+        if not _V05:
+            ufl_expr = _without_variables(ufl_expr)
         compiled = dolfinx.fem.Expression(ufl_expr, points, **_jit_kwargs())
         rec.cache_hit = _is_cache_hit(compiled)
     return compiled
+
+
+def _without_variables(ufl_expr):
+    """``ufl_expr`` with its derivatives applied and its ``ufl.variable`` labels removed.
+
+    FFCx >= 0.8 hashes an Expression with UFL >= 2023's ``compute_expression_signature``,
+    which identifies a variable's label by its global creation count: the same expression
+    built twice in one process (after other variables were made) gets another signature and
+    is compiled again (FFCx 0.5 numbered labels in order of appearance). FFCx itself lowers
+    the algebra and applies the derivatives first, then ignores variables, so doing it here
+    changes nothing in the generated code, only makes its signature stable.
+    """
+    from ufl.algorithms.apply_algebra_lowering import apply_algebra_lowering
+    from ufl.algorithms.apply_derivatives import apply_derivatives
+    from ufl.corealg.map_dag import map_expr_dag
+    from ufl.corealg.multifunction import MultiFunction
+
+    class _StripVariables(MultiFunction):  # over the DAG: each node once (UFL's
+        expr = MultiFunction.reuse_if_untouched  # strip_variables walks the tree)
+
+        def variable(self, o, operand, label):
+            return operand
+
+    lowered = apply_derivatives(apply_algebra_lowering(ufl_expr))
+    return map_expr_dag(_StripVariables(), lowered)
 
 
 def evaluate_expression_on_cells(expr, cells: np.ndarray | None = None,
@@ -229,12 +386,15 @@ def evaluate_expression_on_cells(expr, cells: np.ndarray | None = None,
     all owned and ghost cells), shaped ``(num_cells, num_points, *value_shape)``.
 
     Tensor components are row-major, as in a blocked quadrature space's ``x.array``.
-    ``mesh`` (the dolfinx Mesh) is needed only by dolfinx >= 0.8.
+    ``mesh`` (the dolfinx Mesh) is taken from the expression's domain when not given.
     """
     if getattr(expr, "argument_function_space", None) is not None:
         raise ValueError("evaluate_expression_on_cells: the Expression has an Argument")
     if mesh is None:
-        mesh = expr.ufl_expression.ufl_domain().ufl_cargo()
+        domain = ufl.domain.extract_unique_domain(expr.ufl_expression)
+        mesh = domain.ufl_cargo()
+        if _V08 and not hasattr(mesh, "_cpp_object"):  # the C++ mesh: wrap it as eval wants
+            mesh = dolfinx.mesh.Mesh(mesh, domain)
     if cells is None:
         cells = local_cells(mesh)
     cells = np.asarray(cells, dtype=np.int32)
@@ -286,6 +446,21 @@ def geometry_dofmap(mesh) -> np.ndarray:
     return np.asarray(dofmap)
 
 
+def entities_to_geometry(mesh, dim: int, entities) -> np.ndarray:
+    """Geometry node indices (into ``mesh.geometry.x``) of local ``entities`` of dimension
+    ``dim``, (num_entities, nodes_per_entity); (0, 0) for no entity (dolfinx 0.9 dies of a
+    floating-point exception on an empty list, as happens on a rank that has none)."""
+    from dolfinx import cpp
+
+    entities = np.asarray(entities, dtype=np.int32)
+    if entities.size == 0:
+        return np.zeros((0, 0), dtype=np.int32)
+    if dim != mesh.topology.dim:
+        mesh.topology.create_connectivity(dim, mesh.topology.dim)
+    cpp_mesh = getattr(mesh, "_cpp_object", None) or getattr(mesh, "_mesh", None) or mesh
+    return np.asarray(cpp.mesh.entities_to_geometry(cpp_mesh, dim, entities, False))
+
+
 def cell_dofs(V) -> np.ndarray:
     """Dofs (block indices) of each local cell, (num_cells, dofs_per_cell)."""
     dofmap_list = V.dofmap.list
@@ -302,7 +477,74 @@ def vtk_mesh(V_or_mesh, dim: int | None = None, entities=None):
     create = dolfinx.plot.create_vtk_mesh if _UFL_ELEMENTS else dolfinx.plot.vtk_mesh
     if isinstance(V_or_mesh, dolfinx.fem.FunctionSpace):
         return create(V_or_mesh, entities=entities)
-    return create(V_or_mesh, dim, entities)
+    tdim = V_or_mesh.topology.dim
+    if dim is not None and dim != tdim:  # dolfinx >= 0.8 no longer computes it on demand
+        V_or_mesh.topology.create_connectivity(dim, tdim)
+    topology, cell_types, x = create(V_or_mesh, dim, entities)
+    # dolfinx >= 0.8 calls every cell a VTK Lagrange cell; a cell with only its vertices as
+    # nodes is the same as the linear VTK cell dolfinx 0.5 names, which is returned here
+    if cell_types.size:
+        nodes = int(topology[0])
+        linear = _VTK_LINEAR_OF_LAGRANGE.get(int(cell_types[0]))
+        if linear is not None and nodes == linear[1]:
+            cell_types = np.full_like(cell_types, linear[0])
+    return topology, cell_types, x
+
+
+#: VTK Lagrange cell type -> (linear VTK cell type, its number of vertices)
+_VTK_LINEAR_OF_LAGRANGE = {68: (3, 2), 69: (5, 3), 70: (9, 4), 71: (10, 4), 72: (12, 8)}
+
+
+# --- PETSc vectors, Dirichlet lifting, value shapes ------------------------------------------
+
+def petsc_vector(u) -> "PETSc.Vec":  # noqa: F821 (petsc4py is imported by dolfinx.fem.petsc)
+    """The PETSc vector that shares memory with the dolfinx Function ``u``'s dof array
+    (``u.vector`` in 0.5-0.7, ``u.x.petsc_vec`` from 0.8 on); ghosts are updated by
+    ``u.x.scatter_forward()`` as usual."""
+    x = u.x
+    if hasattr(x, "petsc_vec"):
+        return x.petsc_vec
+    return u.vector
+
+
+def apply_lifting(b, a: Sequence, bcs: Sequence, x0: Sequence = (), alpha: float = 1.0) -> None:
+    """``b -= alpha * sum_j A_j (g_j - x0_j)`` on the Dirichlet dofs' columns (PETSc ``b``;
+    ``a`` a list of compiled bilinear forms, ``bcs`` one list of conditions per form).
+
+    The factor is the keyword ``scale`` in dolfinx 0.5-0.7 and ``alpha`` from 0.8 on; it is
+    passed by position here, the same place in both."""
+    import dolfinx.fem.petsc
+
+    dolfinx.fem.petsc.apply_lifting(b, list(a), [list(c) for c in bcs], list(x0), alpha)
+
+
+def set_bc(b, bcs: Sequence, x0=None, alpha: float = 1.0) -> None:
+    """``b[dofs] = alpha * (g - x0[dofs])`` on the Dirichlet dofs (PETSc ``b`` and ``x0``)."""
+    import dolfinx.fem.petsc
+
+    dolfinx.fem.petsc.set_bc(b, list(bcs), x0, alpha)
+
+
+def value_shape(V_or_element) -> tuple[int, ...]:
+    """Value shape of a function space, a sub-space (``W.sub(0)``) or an element made by this
+    module: (), (n,) or (m, n). UFL 2022 asks the element (``value_shape()``); UFL >= 2023.2
+    the space (a property), and a basix.ufl element the shape its pull-back gives."""
+    obj = V_or_element
+    shape = getattr(obj, "value_shape", None)
+    if callable(shape):  # UFL 2022 element
+        return tuple(shape())
+    if shape is not None:  # UFL >= 2023.2 / dolfinx >= 0.8 space
+        return tuple(shape)
+    if hasattr(obj, "pullback"):
+        # basix.ufl element: the physical shape on a cell of its own dimension (a symmetric
+        # tensor element stores 6 of its 3 x 3 values)
+        import basix.ufl
+
+        cell = obj.cell
+        domain = ufl.Mesh(basix.ufl.element("Lagrange", cell.cellname(), 1,
+                                            shape=(cell.topological_dimension(),)))
+        return tuple(obj.pullback.physical_value_shape(obj, domain))
+    return tuple(obj.ufl_element().value_shape())  # dolfinx 0.5 space
 
 
 # --- meshes -----------------------------------------------------------------------------------
@@ -329,6 +571,16 @@ def stabilize_coordinate_element(mesh):
                                    element.quadrature_scheme(), variant="equispaced")
     domain._ufl_coordinate_element = ufl.VectorElement(equispaced)
     return mesh
+
+
+def coordinate_element_is_stable(mesh) -> bool:
+    """True when forms on ``mesh`` get signatures that do not drift with the JIT cache: in
+    dolfinx 0.5 when :func:`stabilize_coordinate_element` was applied (equispaced variant);
+    always with basix coordinate elements (dolfinx >= 0.7), which FFCx does not rewrite."""
+    if not _UFL_ELEMENTS:
+        return True
+    sub_element = getattr(mesh.ufl_domain().ufl_coordinate_element(), "_sub_element", None)
+    return getattr(sub_element, "_variant", None) == "equispaced"
 
 
 _DIAGONALS = {"right", "left", "crossed", "left_right", "right_left"}
