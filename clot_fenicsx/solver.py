@@ -256,7 +256,7 @@ class NonlinearSolver:
     def current_residual(self) -> np.ndarray:
         """The residual the SNES sees (boundary conditions applied) at the current ``w``, as
         a copy of the local (owned) array."""
-        self.w.vector.copy(self.x)
+        compat.petsc_vector(self.w).copy(self.x)
         b = self.b.duplicate()
         self._residual(None, self.x, b)
         out = b.array.copy()
