@@ -162,6 +162,23 @@ def pytest_runtest_teardown(item, nextitem):
 
 # --- fixtures ---------------------------------------------------------------------------------
 
+@pytest.fixture(scope="module")
+def point():
+    """point(params) -> a ``MaterialPoint`` for these parameters, built (compiled) once per
+    test module. A module may define its own ``point`` fixture instead (test_softening)."""
+    from clot_fenicsx.material_point import MaterialPoint
+
+    points = {}
+
+    def get(params):
+        if params not in points:
+            points[params] = MaterialPoint(params)
+        return points[params]
+
+    yield get
+    points.clear()
+
+
 @pytest.fixture
 def comm():
     """MPI.COMM_WORLD."""

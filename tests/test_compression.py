@@ -14,23 +14,11 @@ import numpy as np
 import pytest
 
 from clot_fenicsx.constitutive import FibrinNetwork
-from clot_fenicsx.material_point import MaterialPoint, run_history, run_uniaxial
+from clot_fenicsx.material_point import run_history, run_uniaxial
 from clot_fenicsx.parameters import ParameterError, preset
 
 RATE = 1 / 400  # 1/s
-_POINTS: dict = {}
 
-
-@pytest.fixture(scope="module")
-def point():
-    """point(params) -> a MaterialPoint for these parameters, built once per module."""
-    def get(params):
-        if params not in _POINTS:
-            _POINTS[params] = MaterialPoint(params)
-        return _POINTS[params]
-
-    yield get
-    _POINTS.clear()
 
 
 def compress(point, params, case, lam_end, increment=0.01):

@@ -15,7 +15,6 @@ import pytest
 
 from clot_fenicsx.material_point import (
     CSV_COLUMNS,
-    MaterialPoint,
     default_steps,
     peak,
     run_uniaxial,
@@ -23,21 +22,10 @@ from clot_fenicsx.material_point import (
 )
 from clot_fenicsx.parameters import preset
 
-_POINTS: dict = {}
-
 NO_DAMAGE = {"Y0_fib": 1e3, "Y0_m": 1e3}  # thresholds never reached: isolates the elasticity
 FROZEN_MONOMERS = {"H_fm": 1e15}  # lambda_fm cannot evolve: the freely jointed chain
 
 
-@pytest.fixture(scope="module")
-def point():
-    def get(params):
-        if params not in _POINTS:
-            _POINTS[params] = MaterialPoint(params)
-        return _POINTS[params]
-
-    yield get
-    _POINTS.clear()
 
 
 def run(point, params, case="undrained", rate=1 / 400, lam_max=1.1, steps=10):

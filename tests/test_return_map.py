@@ -12,22 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clot_fenicsx.material_point import MaterialPoint, run_history, run_uniaxial
+from clot_fenicsx.material_point import run_history, run_uniaxial
 from clot_fenicsx.parameters import preset
-
-_POINTS: dict = {}
-
-
-@pytest.fixture(scope="module")
-def point():
-    """point(params) -> a MaterialPoint for these parameters, built once per module."""
-    def get(params):
-        if params not in _POINTS:
-            _POINTS[params] = MaterialPoint(params)
-        return _POINTS[params]
-
-    yield get
-    _POINTS.clear()
 
 
 def ramp(points, rate):
