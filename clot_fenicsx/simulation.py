@@ -105,7 +105,7 @@ class CoupledProblem:
                  reaction: tuple | None = None, petsc_options=None, prefix="clot_",
                  linear_solver="mumps", body_force=None, stagger_tol=1e-7,
                  max_stagger=25, damage_coupling="implicit", accelerate=True,
-                 extra_terms=(), stagger_forcing=0.1):
+                 extra_terms=(), stagger_forcing=0.1, reference_tol=1e-8):
         self.mesh = mesh
         self.facet_tags = facet_tags
         self._extra_reactions = {}
@@ -116,6 +116,12 @@ class CoupledProblem:
         self.accelerate = accelerate
         self.max_stagger = max_stagger
         self.stagger_forcing = stagger_forcing  # None: every pass to the SNES tolerances
+        # convergence test scaled by the force the specimen carries: a solve also converges
+        # once ||R|| <= reference_tol * (largest reaction force so far, per unit thickness)
+        if not 0 <= reference_tol <= 1e-3:
+            raise ValueError(f"reference_tol = {reference_tol} must be in [0, 1e-3] (a relative "
+                             "equilibrium error, e.g. 1e-8; 0: absolute tolerance only)")
+        self.reference_tol = reference_tol
         self.layout = QuadratureLayout(mesh, quadrature_degree)
         self.dx = self.layout.dx()
         self.ds = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags,
@@ -389,6 +395,9 @@ class Simulation:
         pb.w_n.x.scatter_forward()
         rec = StepRecord(step, t, dt, self._loaded_displacement(t), pb.reaction_force(), its,
                          passes, wall)
+        if np.isfinite(rec.force) and pb.reference_tol > 0:
+            scale = max(pb.solver.reference, abs(rec.force) / pb.thickness)
+            pb.solver.set_reference(scale, pb.reference_tol)
         self.records.append(rec)
         if self._history is not None:
             self._history.write(vars(rec))

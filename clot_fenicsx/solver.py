@@ -141,6 +141,9 @@ class NonlinearSolver:
         self.x = self.b.duplicate()
         self.timings = SolveTimings()
         self._norms = []
+        #: force scale of the convergence test (``set_reference``); 0: only atol/rtol
+        self.reference = 0.0
+        self.reference_tol = 0.0
 
         opts = dict(DEFAULT_OPTIONS)
         if linear_solver not in LINEAR_SOLVERS:
@@ -181,9 +184,21 @@ class NonlinearSolver:
 
     @property
     def tolerances(self) -> tuple[float, float]:
-        """(rtol, atol) of the SNES convergence test."""
+        """(rtol, atol) of the SNES convergence test; atol includes the reference scale
+        (``set_reference``): atol = max(snes_atol, reference_tol * reference)."""
         rtol, atol, _, _ = self.snes.getTolerances()
-        return rtol, atol
+        return rtol, max(atol, self.reference_tol * self.reference)
+
+    def set_reference(self, reference: float, tol: float) -> None:
+        """Scale the absolute tolerance by a force of the problem: a solve also counts as
+        converged once ||R|| <= tol * reference (e.g. reference = the largest reaction force
+        carried so far, tol = 1e-8). Without it the absolute tolerance is a fixed number,
+        too strict for a problem whose forces are large and too loose for one whose forces
+        are tiny (docs/fracture.md, "Convergence test")."""
+        if not (np.isfinite(reference) and reference >= 0 and tol >= 0):
+            raise ValueError(f"reference = {reference}, tol = {tol}: both must be finite and >= 0")
+        self.reference = float(reference)
+        self.reference_tol = float(tol)
 
     # ------------------------------------------------------------------ callbacks
     def _sync(self, x):
@@ -222,18 +237,16 @@ class NonlinearSolver:
         intermediate passes of a staggered scheme)."""
         self._norms = []
         compat.petsc_vector(self.w).copy(self.x)
-        saved = None
-        if rtol is not None or atol is not None:
-            saved = self.snes.getTolerances()
-            self.snes.setTolerances(rtol=saved[0] if rtol is None else rtol,
-                                    atol=saved[1] if atol is None else atol)
+        saved = self.snes.getTolerances()
+        floor = self.reference_tol * self.reference
+        atol_eff = max(saved[1] if atol is None else atol, floor)
+        self.snes.setTolerances(rtol=saved[0] if rtol is None else rtol, atol=atol_eff)
         t0 = time.perf_counter()
         res_before, jac_before = self.timings.residual, self.timings.jacobian
         try:
             self.snes.solve(None, self.x)
         finally:
-            if saved is not None:
-                self.snes.setTolerances(rtol=saved[0], atol=saved[1])
+            self.snes.setTolerances(rtol=saved[0], atol=saved[1])
         elapsed = time.perf_counter() - t0
         # the linear solve is what remains after assembly
         self.timings.linear_solve += max(

@@ -105,7 +105,12 @@ def test_broken_point(point):
     W, Y, P = point(F, d_broken)
     assert np.isfinite(W) and np.all(np.isfinite(P)) and Y == 0.0
     mu_0 = p.n_fib * p.n_0S * p.mu_fib + (1 - p.n_fib) * p.mu_m
-    assert 0.0 < P[0, 0] < 2.0 * p.f_res * mu_0  # the residual stress saturates (~sqrt(3) mu_r)
+    # the residual solid is neo-Hookean with (mu_r, lambda_r) = f_res (mu_0, lambda_0): its
+    # closed-form stress P_11 = mu_r (F_11 - 1/F_11) + lambda_r ln J / F_11 (J = 3 > 1: no barrier)
+    mu_r = p.f_res * mu_0
+    lam_r = p.f_res * (p.n_fib * p.lambda_fib + (1 - p.n_fib) * p.lambda_m)
+    assert P[0, 0] == pytest.approx(mu_r * (30.0 - 1.0 / 30.0) + lam_r * np.log(3.0) / 30.0,
+                                    rel=1e-9)
     # compaction: the intact barrier survives (P -> -inf as J -> J_cp)
     J = p.J_cp * 1.001
     _, _, P_c = point(np.diag([J, 1.0, 1.0]), d_broken)

@@ -16,8 +16,9 @@ crosses it: the stress of xi is finite again below J_cp, only the energy is NaN)
 not drive damage (Y^i lacks its contribution), and intact points (f = 1) are unchanged.
 
 With ``f_res`` > 0, damaged points hand their energy over to a residual solid
-(``residual_energy``) with f_res times the intact initial moduli, whose stress saturates at
-large stretch, plus the intact equilibrium compaction barriers,
+(``residual_energy``): a neo-Hookean solid with f_res times the intact initial moduli (its
+tangent never vanishes, so an opened crack keeps the Jacobian regular), plus the intact
+equilibrium compaction barriers,
 
     W = (1 - s) W_paper + s W_res,   s = ``breaking_weight``(d) in [0, 1],
 
@@ -263,15 +264,18 @@ class ClotModel:
         """W of broken points: a soft compressible solid with f_res times the intact initial
         moduli (mu_r, lambda_r) = f_res (mu_0, lambda_0),
 
-            W_res = mu_r [3 (sqrt(I1/3) - 1) - ln J] + lambda_r ln^2 J / 2 + X(J),
+            W_res = mu_r (I1 - 3 - 2 ln J) / 2 + lambda_r ln^2 J / 2 + X(J),
 
-        whose nominal stress saturates (|P| -> sqrt(3) mu_r) at large stretch instead of
-        growing like a neo-Hookean's (mu_r lambda), so that an opened crack bridges at most
-        ~f_res of the intact stress scale; X(J) are the intact equilibrium compaction
-        barriers (the solid constituents stay incompressible where the network is broken:
-        J > J_cp). Stress-free at F = I with shear modulus mu_r."""
+        a neo-Hookean solid whose tangent never drops below mu_r: an opened crack bridges
+        the stress mu_r (lambda - 1/lambda), i.e. ~f_res of the intact stress scale per unit
+        stretch. (A solid whose nominal stress saturates at large stretch, tried first, has a
+        tangent ~ mu_r / lambda^3: the stretched broken elements of an opened crack then make
+        the coupled Jacobian near-singular, cond ~ 1e10, and Newton stalls; docs/fracture.md.)
+        X(J) are the intact equilibrium compaction barriers (the solid constituents stay
+        incompressible where the network is broken: J > J_cp). Stress-free at F = I with
+        shear modulus mu_r."""
         lnJ = ufl.ln(J)
-        return (self.mu_res * (3.0 * (ufl.sqrt(I1 / 3.0) - 1.0) - lnJ)
+        return (0.5 * self.mu_res * (I1 - 3.0 - 2.0 * lnJ)
                 + 0.5 * self.lambda_res * lnJ * lnJ + self._barrier_eq(J, H_TCA))
 
     @property

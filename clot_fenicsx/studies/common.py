@@ -127,6 +127,9 @@ class Case:
         u_end: last load-point displacement (mm).
         du, du_max: first and largest displacement increment (mm).
         stop_drop: stop once the force is this fraction below its maximum (None: never).
+        stop_at_separation: stop once the specimen has separated (force below
+            SEPARATION_FORCE of its maximum and the crack band connecting the setup's
+            ``separation`` source and target; status "separated").
         snapshots: load-point displacements (mm) at which the fields are gathered (the first
             accepted step at or beyond each level).
         snapshot_peak: also keep the fields at the step of maximum force.
@@ -150,6 +153,7 @@ class Case:
     du: float
     du_max: float | None = None
     stop_drop: float | None = 0.3
+    stop_at_separation: bool = False
     snapshots: tuple = ()
     snapshot_peak: bool = True
     snapshot_initial: bool = False
@@ -170,7 +174,8 @@ class CaseResult:
     label: str
     curve: dict
     peak: Peak | None
-    status: str  # "completed" | "stopped after the peak" | "solver failed" | "error"
+    # "completed" | "stopped after the peak" | "separated" | "solver failed" | "error"
+    status: str
     failure: str | None
     wall_time: float
     cpu_time: float  # CPU seconds of the busiest rank (insensitive to other jobs)
@@ -217,7 +222,11 @@ class CaseResult:
 
 
 class _Stop(Exception):
-    """Raised from the step hook to end a case early (after the peak)."""
+    """Raised from the step hook to end a case early (after the peak, or separated)."""
+
+    def __init__(self, status: str = "stopped after the peak"):
+        super().__init__(status)
+        self.status = status
 
 
 def _sanitize(name: str) -> str:
@@ -289,6 +298,16 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
         if case.stop_drop is not None and state["fmax"] > 0:
             if abs(rec.force) < (1.0 - case.stop_drop) * state["fmax"]:
                 raise _Stop()
+        if (case.stop_at_separation and setup.separation is not None and state["fmax"] > 0
+                and abs(rec.force) < SEPARATION_FORCE * state["fmax"]):
+            # the force test passed: is the band connected? (snapshot gathered on rank 0)
+            s = snap.take(rec.t, rec.displacement, f"separated: {label}")
+            band = False
+            if comm.rank == 0:
+                band = separation_measures([state["fmax"], rec.force], s, *setup.separation,
+                                           d_cri=case.params.d_cri)["crack_band_connected"]
+            if comm.bcast(band, root=0):
+                raise _Stop("separated")
 
     if case.snapshot_initial:
         state["snaps"].append((0.0, snap.take(0.0, 0.0, "initial state")))
@@ -305,8 +324,8 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
                  length_scale(case.params.cd0_over_beta))
     try:
         sim.run()
-    except _Stop:
-        status = "stopped after the peak"
+    except _Stop as stop:
+        status = stop.status
     except SimulationError as err:
         status, failure = "solver failed", str(err)[:1500]
         if comm.rank == 0:
