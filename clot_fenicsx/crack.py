@@ -1,33 +1,31 @@
 r"""Crack measures of a case, step by step and at its end (docs/fracture.md, "Measures").
 
-A :class:`CrackMonitor` is built by :func:`clot_fenicsx.studies.common.run_case` next to the
-problem and called after every accepted step. It works on the damage d at the owned
-quadrature points (reference coordinates, mm) and gives
+A :class:`CrackMonitor`, built by :func:`clot_fenicsx.studies.common.run_case` and called
+after every accepted step, reads the damage d at the owned quadrature points (reference
+coordinates, mm); a :class:`CrackTracker` (numpy and MPI only) derives from it
 
-* the **initiation**: the first accepted step at which max d >= ``INITIATION_FRACTION`` d_cri;
-  the point of largest d at that step, the load-point displacement and a label, the first
-  named site of the case setup (``CaseSetup.sites``) whose predicate holds at that point
-  ("other" when none does);
-* the **crack tip** at every step: the quadrature point with d >= ``TIP_FRACTION`` d_cri
-  furthest from the crack origin (``CaseSetup.origin``; the initiation point if none is
-  given), and the crack length, its distance from the origin (curve columns ``tip_x``,
-  ``tip_y``, ``crack_length``; NaN, NaN, 0 before any point reaches the level);
-* the **dissipated energy**: the cumulative sum over the steps of
+* the **initiation**: the first step with max d >= ``INITIATION_FRACTION`` d_cri, the point of
+  largest d then, the load-point displacement, and the first named site
+  (``CaseSetup.sites``) whose predicate holds at that point ("other" when none does);
+* the **crack tip** at every step: the point with d >= ``TIP_FRACTION`` d_cri furthest from
+  the crack origin (``CaseSetup.origin``; else the initiation point), and the crack length,
+  its distance from the origin (curve columns ``tip_x``, ``tip_y``, ``crack_length``; NaN,
+  NaN, 0 before any point reaches the level);
+* the **dissipated energy** (curve ``dissipation``, mJ = N mm), the cumulative sum of
 
       Delta D_n = thickness x sum_q w_q |det J_q| J (Y^fib + Y^m)(t_n) (d_n - d_{n-1})
 
   over the quadrature points q (reference weights w_q, Jacobian determinant of the reference
-  cell map, deformation J; Y^i = -(1/J) dW^i/dd in MPa at the end of the step), in mJ
-  (N mm): the work of the thermodynamic damage forces -dW/dd on Delta d per reference
-  volume, the discrete form of the material-point driver's ``D_dam`` (curve ``dissipation``);
-* at the end, the **crack speed** (least-squares slope of the crack length against time
-  over the propagation stage, 10-90 % of the final length), the **transport length** D / V_c
-  and the **wake band width** (:func:`wake_band_width` on the last snapshot).
+  cell map, deformation J, Y^i = -(1/J) dW^i/dd in MPa at the end of the step): the work of
+  the damage forces -dW/dd per reference volume, the material-point driver's ``D_dam``;
+* at the end, the **crack speed** (least-squares slope of the length against time between
+  10 and 90 % of the final length), the **transport length** D / V_c and the **wake band
+  width** (:func:`wake_band_width` on the last snapshot).
 
-Ties (equal d or equal distance) go to the smallest x, then y, so that the selected points do
-not depend on the partition: every rank returns the same numbers, on 1 or 2 ranks.
-The helpers :func:`crack_tip`, :func:`site_label`, :func:`crack_speed`, :func:`path_point`
-and :func:`wake_band_width` are plain numpy (``tests/test_crack.py``).
+Scores within ``DAMAGE_TIE`` / ``DISTANCE_TIE`` of the largest tie, and ties go to the
+smallest x, then y: a field equal up to round-off gives the same point on any number of
+ranks. :func:`crack_tip`, :func:`site_label`, :func:`crack_speed`, :func:`path_point` and
+:func:`wake_band_width` are plain numpy (``tests/test_crack.py``).
 """
 
 from __future__ import annotations
@@ -38,13 +36,13 @@ import numpy as np
 from mpi4py import MPI
 
 __all__ = [
+    "DAMAGE_TIE",
+    "DISTANCE_TIE",
     "INITIATION_FRACTION",
     "PAPER_DIFFUSIVITY",
     "SPEED_WINDOW",
     "TIP_FRACTION",
     "WAKE_FRACTION",
-    "DAMAGE_TIE",
-    "DISTANCE_TIE",
     "CrackMonitor",
     "CrackTracker",
     "crack_speed",
@@ -64,9 +62,7 @@ SPEED_WINDOW = (0.1, 0.9)
 WAKE_FRACTION = 0.5
 #: Fluid diffusivity of the paper, D = 2e-7 m^2/s (mm^2/s): transport length D / V_c.
 PAPER_DIFFUSIVITY = 0.2
-#: Damage values (-) and distances (mm) closer than these to the largest tie (the point is then
-#: the one with the smallest x, then y): a homogeneous field, equal up to the solver's
-#: round-off, gives the same initiation point on any number of ranks.
+#: Damage values (-) and distances (mm) closer than these to the largest tie.
 DAMAGE_TIE = 1e-8
 DISTANCE_TIE = 1e-9
 

@@ -5,9 +5,11 @@ specimen, parameter set, boundary conditions and load range each), run one after
 the same communicator, and a report. Output folder layout (``results/NAME`` by default)::
 
     summary.json            numbers: peak force, critical displacement, band width, crack
-                            angle, wall time, ranks, mesh sizes, parameters, status of each case
+                            angle, crack measures (clot_fenicsx.crack), wall time, ranks, mesh
+                            sizes, parameters, status of each case
     report.md               figures and numbers next to the paper's statements
-    curves/<case>.csv       t, displacement(s), force(s), max damage per accepted step
+    curves/<case>.csv       t, displacement(s), force(s), max damage, crack tip and length,
+                            dissipated energy per accepted step
     figures/*.png           matplotlib curves, pyvista contour plots
     cases/<case>/           history.csv and fields.xdmf (every ``every`` steps) of the time loop
     snapshots/<case>_*.npz  fields gathered at chosen load levels (postprocess.FieldSnapshot)
@@ -103,7 +105,14 @@ class CaseSetup:
         prescribed displacement);
     window: (x_min, x_max, y_min, y_max) of the zoomed contour plots;
     separation: (source, target) predicates on (N, 2) reference coordinates (crack origin,
-        opposite free edge) for the ``separated`` measure (None: not measured).
+        opposite free edge) for the ``separated`` measure (None: not measured);
+    crack measures (``clot_fenicsx.crack``, docs/fracture.md "Measures"):
+    origin: (x, y) crack origin of the tip and crack length (None: the initiation point);
+    sites: name -> predicate on (N, 2) reference coordinates, the initiation-site labels;
+    crack_zone: predicate on (N, 2) coordinates, where the crack tip may lie (None: anywhere);
+    diffusivity: D (mm^2/s) of the transport length D / V_c (None: not computed);
+    mirror: the crack runs on a symmetry line of the model (the wake band width is twice the
+        half-width measured on the mesh).
     """
 
     conditions: list
@@ -112,6 +121,11 @@ class CaseSetup:
     probes: dict = field(default_factory=dict)
     window: tuple | None = None
     separation: tuple | None = None
+    origin: tuple | None = None
+    sites: dict = field(default_factory=dict)
+    crack_zone: Callable | None = None
+    diffusivity: float | None = None
+    mirror: bool = False
 
 
 @dataclass
@@ -227,6 +241,7 @@ def _sanitize(name: str) -> str:
 def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseResult:
     """Run one case; write ``curves/<name>.csv``, ``cases/<name>/`` and snapshots. Collective."""
     from ..constitutive import ClotModel
+    from ..crack import CrackMonitor
     from ..field_plots import SnapshotProbe
     from ..simulation import (
         CoupledProblem,
@@ -255,12 +270,17 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
         else:
             probes[key] = (lambda g, c: (lambda t: problem.reaction_of(g, c)))(*spec)
     snap = SnapshotProbe(problem)
+    crack = CrackMonitor(problem, case.params.d_cri, origin=setup.origin, sites=setup.sites,
+                         zone=setup.crack_zone, diffusivity=setup.diffusivity,
+                         mirror=setup.mirror,
+                         across=max(10.0 * length_scale(case.params.cd0_over_beta), 1.0))
     dofs = problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs
     cells = specimen.num_cells_global()
     n_owned_q = problem.layout.num_owned_cells * problem.layout.points_per_cell
 
     curve = {"step": [], "t": [], "u": [], "F": [], "d_max": []}
     curve.update({k: [] for k in probes})
+    curve.update({k: [] for k in crack.columns})
     levels = sorted(case.snapshots)
     state = {"next": 0, "fmax": -math.inf, "peak_snap": None, "snaps": []}
     case_dir = out / "cases" / case.name
@@ -275,6 +295,8 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
         curve["d_max"].append(dmax)
         for k, f in probes.items():
             curve[k].append(float(f(rec.t)))
+        for k, v in crack(rec.t, rec.displacement).items():
+            curve[k].append(v)
         label = f"u = {rec.displacement:.3g} mm"
         while (state["next"] < len(levels)
                and rec.displacement >= levels[state["next"]] * (1 - 1e-9)):
@@ -328,6 +350,7 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
     if setup.separation is not None and len(arrays["F"]):
         meta.update(separation_measures(arrays["F"], last, *setup.separation,
                                         d_cri=case.params.d_cri))
+    meta.update(crack.summary(last))
     state["snaps"], state["peak_snap"] = snaps, peak_snap
     result = CaseResult(
         name=case.name, label=case.label, curve=arrays, peak=pk, status=status, failure=failure,
@@ -630,6 +653,7 @@ class Study:
                    if pk else "- | -")
                 + f" | {float(np.max(r.curve['d_max'], initial=0.0)):.3f} | {r.wall_time:.0f} |")
         lines.append("")
+        lines += _crack_table(self.results)
         failed = [r for r in self.results if r.failure]
         if failed:
             lines += ["Solver failures (the curve stops at the last accepted step):", ""]
@@ -652,6 +676,29 @@ class Study:
                   "`cases/*/fields.xdmf` (open in ParaView), `snapshots/*.npz` "
                   "(`clot_fenicsx.postprocess.FieldSnapshot.load`).", ""]
         return "\n".join(lines)
+
+
+def _crack_table(results) -> list[str]:
+    """Markdown lines: the crack measures of each case (docs/fracture.md, "Measures")."""
+    rows = [r for r in results if "dissipated_energy_mJ" in r.meta]
+    if not rows:
+        return []
+
+    def num(v, fmt=".3g"):
+        return "-" if v is None or not math.isfinite(v) else format(v, fmt)
+
+    lines = ["Crack measures (docs/fracture.md, \"Measures\"):", "",
+             "| case | initiation site | at u (mm) | crack length (mm) | V_c (mm/s) "
+             "| D/V_c (mm) | dissipated (mJ) | wake band (mm) |", "|---" * 8 + "|"]
+    for r in rows:
+        m = r.meta
+        lines.append(f"| {r.label} | {m.get('initiation_site') or '-'} "
+                     f"| {num(m.get('initiation_displacement'))} "
+                     f"| {num(m.get('crack_length_mm'))} "
+                     f"| {num(m.get('crack_speed_mm_s'))} | {num(m.get('transport_length_mm'))} "
+                     f"| {num(m.get('dissipated_energy_mJ'))} "
+                     f"| {num(m.get('wake_band_width_mm'))} |")
+    return lines + [""]
 
 
 def _jsonable(x):

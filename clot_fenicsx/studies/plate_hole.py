@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..crack import PAPER_DIFFUSIVITY
 from ..postprocess import band_profile, band_region
 from .common import Case, CaseSetup, Study, length_scale, model_parameters, plot_curves
 
@@ -80,11 +81,18 @@ def _setup(specimen, model):
     def outer_edge(p):  # the free edge the ligament crack runs to
         return p[:, 0] >= d.quarter_width - tol
 
+    def near_hole(p):  # initiation site: within 1 mm of the hole edge
+        return np.hypot(p[:, 0], p[:, 1]) <= d.radius + 1.0
+
     return CaseSetup(
         conditions=[Symmetry("symmetry_x", 0), Symmetry("symmetry_y", 1),
                     Displacement("top", 1, rate=RATE)],
         window=(0.0, d.quarter_width, 0.0, d.quarter_height),
         separation=(hole_edge, outer_edge),
+        # crack measures: the ligament crack starts at the hole edge on y = 0, the symmetry
+        # line of the quarter (the wake profile sees half the band)
+        origin=(d.radius, 0.0), sites={"hole": near_hole}, diffusivity=PAPER_DIFFUSIVITY,
+        mirror=True,
     )
 
 

@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from ..crack import PAPER_DIFFUSIVITY
 from ..postprocess import crack_angle
 from .common import Case, CaseSetup, Study, length_scale, model_parameters, plot_curves
 
@@ -92,8 +93,22 @@ def _setup_for(rate: float, u_end: float):
                         target=u_end)
         fixture = RigidPin("fixture_hole", d.fixture_hole_centre, d.pin_radius)
         a = d.crack_length
+        tip = d.crack_tip
+
+        def near_notch(p):  # within 3 mm of the notch tip (as damage_location)
+            return np.hypot(p[:, 0] - tip[0], p[:, 1] - tip[1]) < 3.0
+
+        def near_grips(p):  # within one pin diameter of a hole edge (as damage_location)
+            out = np.zeros(len(p), dtype=bool)
+            for c in (d.load_hole_centre, d.fixture_hole_centre):
+                out |= np.hypot(p[:, 0] - c[0], p[:, 1] - c[1]) < 3.0 * d.pin_radius
+            return out
+
         return CaseSetup(conditions=[], extra_terms=[load, fixture], reaction=load,
-                         window=(max(a - 3.0, 0.0), min(a + 9.0, d.width), -5.0, 5.0))
+                         window=(max(a - 3.0, 0.0), min(a + 9.0, d.width), -5.0, 5.0),
+                         origin=tip, sites={"notch": near_notch, "grip": near_grips},
+                         crack_zone=lambda p: ~near_grips(p),  # the tip: not a bearing zone
+                         diffusivity=PAPER_DIFFUSIVITY)
     return setup
 
 
