@@ -58,7 +58,7 @@ INITIATION_FRACTION = 0.5
 TIP_FRACTION = 0.9
 #: Propagation stage of the crack speed: this range of the final crack length.
 SPEED_WINDOW = (0.1, 0.9)
-#: The wake band width is measured this fraction of the way from origin to tip (path length).
+#: The wake band width is measured this fraction of the way from origin to tip.
 WAKE_FRACTION = 0.5
 #: Fluid diffusivity of the paper, D = 2e-7 m^2/s (mm^2/s): transport length D / V_c.
 PAPER_DIFFUSIVITY = 0.2
@@ -144,22 +144,25 @@ def crack_speed(time, length, window=SPEED_WINDOW) -> float | None:
     return slope if slope > 0 else None
 
 
-def path_point(path, fraction: float):
-    """The point ``fraction`` of the way along the polyline ``path`` (K, 2) (by arc length)
-    and the unit tangent of the segment it lies on; None if the path has no length."""
+def path_point(path, fraction: float, window: float = 0.25):
+    """The point of the crack ``path`` (K, 2; origin first) at distance ``fraction`` x L from
+    the origin (L: that of the last point; linear in the distance between the points, which
+    never decreases along a tip history) and the unit direction of the chord between the
+    points at (``fraction`` -/+ ``window``) L, which the tip's jitter across the band does
+    not tilt. None if L = 0."""
     p = np.asarray(path, dtype=float).reshape(-1, 2)
-    seg = np.diff(p, axis=0)
-    ds = np.hypot(seg[:, 0], seg[:, 1])
-    keep = ds > 0
-    if not keep.any():
+    r = np.maximum.accumulate(np.hypot(p[:, 0] - p[0, 0], p[:, 1] - p[0, 1]))
+    keep = np.concatenate([[True], np.diff(r) > 0])
+    p, r = p[keep], r[keep]
+    if not r[-1] > 0:
         return None
-    p = np.vstack([p[:1], p[1:][keep]])
-    seg, ds = seg[keep], ds[keep]
-    s = np.concatenate([[0.0], np.cumsum(ds)])
-    target = fraction * s[-1]
-    k = min(int(np.searchsorted(s, target, side="right")) - 1, len(ds) - 1)
-    tangent = seg[k] / ds[k]
-    return p[k] + (target - s[k]) * tangent, tangent
+
+    def at(q):
+        q = min(max(q, 0.0), r[-1])
+        return np.array([np.interp(q, r, p[:, 0]), np.interp(q, r, p[:, 1])])
+
+    chord = at((fraction + window) * r[-1]) - at((fraction - window) * r[-1])
+    return at(fraction * r[-1]), chord / np.linalg.norm(chord)
 
 
 def wake_band_width(snapshot, path, across: float, fraction: float = WAKE_FRACTION,
@@ -175,7 +178,7 @@ def wake_band_width(snapshot, path, across: float, fraction: float = WAKE_FRACTI
     across : float
         Half-length (mm) of the profile line, centred on the path, normal to it.
     fraction : float
-        Where the line crosses the path (fraction of the path length from the origin).
+        Where the line crosses the path (fraction of the final distance from the origin).
     threshold : float
         The band is d > ``threshold`` x max(d along the line) (``band_profile``).
     mirror : bool

@@ -102,11 +102,20 @@ def test_crack_speed_of_a_linear_history():
 
 
 def test_path_point_and_wake_band_width():
-    point, tangent = path_point([(0.0, 0.0), (4.0, 0.0), (4.0, 4.0)], 0.75)
-    assert point == pytest.approx([4.0, 2.0]) and tangent == pytest.approx([0.0, 1.0])
+    # by the distance r from the origin, linear in r between the points: on the L-shaped
+    # path r = 4 at (4, 0) and 4 sqrt(2) at (4, 4); 0.75 x 4 sqrt(2) lies between them
+    point, _ = path_point([(0.0, 0.0), (4.0, 0.0), (4.0, 4.0)], 0.75)
+    r1, r2 = 4.0, 4.0 * math.sqrt(2.0)
+    assert point == pytest.approx([4.0, 4.0 * (0.75 * r2 - r1) / (r2 - r1)])
     point, tangent = path_point([(1.0, 1.0), (1.0, 1.0), (4.0, 5.0)], 0.5)
     assert point == pytest.approx([2.5, 3.0]) and tangent == pytest.approx([0.6, 0.8])
     assert path_point([(1.0, 1.0)], 0.5) is None
+    # a tip history jittering +-0.2 mm across a band along x: the chord over half the path
+    # keeps the direction (the segments alone are tilted by up to 22 degrees)
+    zigzag = [(0.0, 0.0), (1.0, 0.2), (2.0, -0.2), (3.0, 0.2), (4.0, -0.2), (5.0, 0.0)]
+    point, tangent = path_point(zigzag, 0.5)
+    assert point == pytest.approx([2.49, 0.0], abs=0.01)
+    assert abs(math.degrees(math.atan2(tangent[1], tangent[0]))) < 5.0
 
     full = structured(50, 50, (0.0, 10.0), (-5.0, 5.0))  # 0.2 mm cells
     c = full.centroids()
@@ -114,6 +123,8 @@ def test_path_point_and_wake_band_width():
     path = [(0.0, 0.0), (2.0, 0.0), (6.0, 0.0)]
     w = wake_band_width(full, path, across=3.0)
     assert w == pytest.approx(1.2, abs=0.02)
+    jitter = [(0.5 * k, 0.2 * (-1) ** k) for k in range(1, 12)] + [(6.0, 0.0)]
+    assert wake_band_width(full, [(0.0, 0.0)] + jitter, 3.0) == pytest.approx(1.2, abs=0.03)
     # a wider band ahead of x = 3 would change the width at the wake point (x = 3)
     full.cell_data["damage"][(np.abs(c[:, 1]) < 1.0) & (c[:, 0] > 3.2)] = 0.8
     assert wake_band_width(full, path, across=3.0) == pytest.approx(1.2, abs=0.02)
@@ -305,13 +316,15 @@ def test_quick_plate_case_measures(mpi_tmp_path):
     L = c["crack_length"]
     assert np.all(np.diff(L) >= 0) and 2.0 < L[-1] <= 7.5 + 1e-9  # ligament: 7.5 mm
     tips = np.isfinite(c["tip_x"])
-    assert np.all(np.abs(c["tip_y"][tips]) < 1.0)  # along y = 0
+    assert np.all(np.abs(c["tip_y"][tips]) < 0.5)  # along y = 0 (measured: <= 0.35 mm)
     assert c["tip_x"][-1] == pytest.approx(2.5 + L[-1], abs=0.5)
     assert s["crack_speed_mm_s"] > 1.2  # faster than the load point (1.2 mm/s)
     assert s["transport_length_mm"] == pytest.approx(0.2 / s["crack_speed_mm_s"])
     D = c["dissipation"]
     assert D[0] == 0.0 and np.all(np.diff(D) >= 0) and D[-1] > 0
     assert s["dissipated_energy_mJ"] == D[-1]
-    assert 2 * 0.3 <= s["wake_band_width_mm"] < 2 * 6.0  # >= 1 cell, < the profile line
+    # measured 1.50 mm = 2.5 l (twice the half band on the quarter: without the mirror 0.75;
+    # a profile tilted by the tip's jitter, as with the last segment's direction, is wider)
+    assert 1.2 < s["wake_band_width_mm"] < 2.0
     header = (mpi_tmp_path / "curves" / "measures.csv").read_text().splitlines()[0]
     assert header.endswith("tip_x,tip_y,crack_length,dissipation")
