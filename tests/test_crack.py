@@ -16,7 +16,10 @@ answers, and on a homogeneous block against the material-point driver.
   and equal to the material-point driver's sum of (Y^fib + Y^m) Delta d times the block's
   area (J = 1) at every step; the initiation step and (tie-broken) point on 1 and 2 ranks;
 * the monitor's quadrature points on 1 and 2 ranks: total volume = area x thickness and the
-  same tip and dissipation of a synthetic damage field on COMM_WORLD as on COMM_SELF.
+  same tip and dissipation of a synthetic damage field on COMM_WORLD as on COMM_SELF;
+* the quick plate through ``run_case`` to a 50 % force drop (serial only, ~15 s): initiation
+  at the hole before the peak, a crack along the ligament, its speed, dissipation and wake
+  band, and the new curve columns in curves/<case>.csv.
 """
 
 from __future__ import annotations
