@@ -289,45 +289,5 @@ def test_monitor_points_on_one_and_two_ranks():
     assert s_w["initiation_point"] == s_s["initiation_point"]
 
 
-# --------------------------------------------------------------------------- a whole case
-
-@pytest.mark.skip_in_parallel  # the post-peak path is not reproducible on 2 ranks yet
-def test_quick_plate_case_measures(mpi_tmp_path):
-    """run_case on the quick plate (coarsest rung, test_fracture's case) to a 50 % force
-    drop: the crack starts at the hole before the peak and runs along the ligament."""
-    import dataclasses
-
-    from clot_fenicsx.studies import plate_hole
-    from clot_fenicsx.studies.common import run_case
-
-    cfg = plate_hole.settings(True)
-    cfg["regularise"] = True
-    case = plate_hole._case("measures", "h_min = 0.3 mm", None, 0.3, cfg["cd"], cfg)
-    case = dataclasses.replace(case, stop_drop=0.5, u_end=3.0, max_cutbacks=12, every=0,
-                               petsc_options={"snes_max_it": 15})
-    r = run_case(case, mpi_tmp_path, WORLD, prefix="fracture_")
-    s = r.summary()
-    c = r.curve
-    print({k: s[k] for k in ("initiation_site", "initiation_point", "initiation_displacement",
-                             "crack_length_mm", "crack_speed_mm_s", "transport_length_mm",
-                             "dissipated_energy_mJ", "wake_band_width_mm")}, r.steps)
-    assert r.status == "stopped after the peak", r.failure
-    assert s["initiation_site"] == "hole" and s["crack_origin"] == [2.5, 0.0]
-    assert s["initiation_displacement"] < s["critical_displacement_mm"]
-    x, y = s["initiation_point"]
-    assert math.hypot(x, y) < 3.0 and abs(y) < 0.5  # at the hole, on the ligament
-    L = c["crack_length"]
-    assert np.all(np.diff(L) >= 0) and 2.0 < L[-1] <= 7.5 + 1e-9  # ligament: 7.5 mm
-    tips = np.isfinite(c["tip_x"])
-    assert np.all(np.abs(c["tip_y"][tips]) < 0.5)  # along y = 0 (measured: <= 0.35 mm)
-    assert c["tip_x"][-1] == pytest.approx(2.5 + L[-1], abs=0.5)
-    assert s["crack_speed_mm_s"] > 1.2  # faster than the load point (1.2 mm/s)
-    assert s["transport_length_mm"] == pytest.approx(0.2 / s["crack_speed_mm_s"])
-    D = c["dissipation"]
-    assert D[0] == 0.0 and np.all(np.diff(D) >= 0) and D[-1] > 0
-    assert s["dissipated_energy_mJ"] == D[-1]
-    # measured 1.50 mm = 2.5 l (twice the half band on the quarter: without the mirror 0.75;
-    # a profile tilted by the tip's jitter, as with the last segment's direction, is wider)
-    assert 1.2 < s["wake_band_width_mm"] < 2.0
-    header = (mpi_tmp_path / "curves" / "measures.csv").read_text().splitlines()[0]
-    assert header.endswith("tip_x,tip_y,crack_length,dissipation")
+# The whole-case measures on the quick plate run to separation are checked in
+# tests/test_fracture.py (test_quick_plate_separates), which runs that case once.

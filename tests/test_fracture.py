@@ -1,13 +1,14 @@
 r"""Loading through the softening branch (docs/fracture.md): the quick plate with a hole
 (coarsest quick mesh, h_min = 0.3 mm, 4292 DOFs) with the fracture regularisation is loaded
-past its force maximum until the force has fallen below 15 % of it, without a solver failure.
-Before the cures of docs/fracture.md the same case stopped at 71 % of the peak (the residual
-jumped each time a point broke; the compaction barrier of damaged material was only C1 at
-J = 1; the chains of breaking points locked)."""
+past its force maximum to complete separation, without a solver failure. Before the cures
+of docs/fracture.md the same case stopped at 71 % of the peak (the residual jumped each time
+a point broke; the compaction barrier of damaged material was only C1 at J = 1; the chains
+of breaking points locked; the residual solid's tangent vanished in the opened crack)."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -19,31 +20,59 @@ from clot_fenicsx.studies.common import run_case
 WORLD = MPI.COMM_WORLD
 
 
-# Serial only: on 2 ranks the same run once went to 15 % of the peak in the same 76 steps as
-# serially, and once (in a full suite run) stopped at 65 % with the last solves stalling at
-# |R| ~ 1e-6, i.e. the post-peak path on 2 ranks is not yet reproducible (docs/fracture.md).
-@pytest.mark.skip_in_parallel
-def test_quick_plate_softens_to_15_percent(mpi_tmp_path):
+#: load-point displacement (mm) at which the quick plate separates with the damage-increment
+#: limit 0.1: measured 1.9279 serially (twice) and 1.9279 / 1.9199 on 2 ranks (MUMPS on 2
+#: ranks is not bit-reproducible from run to run, and the post-peak path follows round-off
+#: within a few load increments of ~0.005 mm there; without the limit one 2-rank run stalled
+#: at 61 % of the peak)
+U_SEPARATION = 1.926
+
+
+def test_quick_plate_separates(mpi_tmp_path):
+    """The quick plate is loaded through its softening branch until complete separation
+    (force below 5 % of the peak and a band of d >= 0.95 d_cri from the hole to the outer
+    edge), at the same load-point displacement on 1 and 2 ranks."""
     cfg = plate_hole.settings(True)
     cfg["regularise"] = True
-    case = plate_hole._case("softening", "h_min = 0.3 mm", None, 0.3, cfg["cd"], cfg)
-    case = dataclasses.replace(case, stop_drop=0.85, u_end=3.0, max_cutbacks=12, every=0,
-                               petsc_options={"snes_max_it": 15})
+    case = plate_hole._case("separation", "h_min = 0.3 mm", None, 0.3, cfg["cd"], cfg)
+    case = dataclasses.replace(case, stop_drop=None, stop_at_separation=True, u_end=3.0,
+                               max_cutbacks=12, every=0, snapshot_peak=False,
+                               damage_increment=0.1, petsc_options={"snes_max_it": 15})
     result = run_case(case, mpi_tmp_path, WORLD, prefix="fracture_")
     F, u, d = result.curve["F"], result.curve["u"], result.curve["d_max"]
     i = int(np.argmax(F))
     print(f"peak {F[i]:.4f} N at u = {u[i]:.3f} mm; last F = {F[-1]:.4f} N "
-          f"({F[-1] / F[i]:.3f} of the peak) at u = {u[-1]:.3f} mm, {result.steps} steps, "
-          f"status {result.status}: {result.failure}; band connected: "
-          f"{result.meta.get('crack_band_connected')}")
-    assert result.status == "stopped after the peak", result.failure
-    assert F[-1] < 0.15 * F[i] and u[-1] > u[i]
-    assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1633
-    assert np.all(np.diff(d) >= 0.0) and d[-1] > 0.99 * case.params.d_cri
+          f"({F[-1] / F[i]:.3f} of the peak) at u = {u[-1]:.4f} mm, {result.steps} steps, "
+          f"status {result.status}: {result.failure}")
+    assert result.status == "separated", result.failure
     summary = result.summary()
-    assert summary["force_end_over_max"] < 0.15
-    # the separation measures are there and consistent: not separated above 5 % of the peak
-    assert summary["separated"] is False and isinstance(summary["crack_band_connected"], bool)
+    assert summary["separated"] is True and summary["crack_band_connected"] is True
+    assert F[-1] < 0.05 * F[i] and summary["force_end_over_max"] < 0.05
+    assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1650
+    assert abs(u[-1] - U_SEPARATION) < 0.015  # mm, 1 and 2 ranks
+    assert np.all(np.diff(d) >= 0.0) and d[-1] > 0.99 * case.params.d_cri
+    # crack measures (clot_fenicsx.crack): the crack starts at the hole before the peak and
+    # runs along the ligament (7.5 mm) at y ~ 0 to the outer edge
+    s, c = summary, result.curve
+    assert s["initiation_site"] == "hole" and s["crack_origin"] == [2.5, 0.0]
+    assert s["initiation_displacement"] < u[i]
+    x, y = s["initiation_point"]
+    assert math.hypot(x, y) < 3.0 and abs(y) < 0.5
+    L = c["crack_length"]
+    # the tip: the broken point furthest from the origin, at the outer edge x = 10 mm once
+    # separated (measured L = 7.61 mm: the band end at (10, ~1) mm)
+    assert np.all(np.diff(L) >= 0) and 7.3 < L[-1] < 7.8
+    tips = np.isfinite(c["tip_x"])
+    assert c["tip_x"][-1] > 9.7 and np.all(np.abs(c["tip_y"][tips]) < 1.5)
+    assert np.median(np.abs(c["tip_y"][tips])) < 0.5  # along the ligament y = 0
+    assert s["crack_speed_mm_s"] > 1.2  # faster than the load point (1.2 mm/s)
+    assert s["transport_length_mm"] == pytest.approx(0.2 / s["crack_speed_mm_s"])
+    # dissipated energy (integral of Y dd): positive and never decreasing
+    D = c["dissipation"]
+    assert D[0] == 0.0 and D[-1] > 0.0 and np.all(np.diff(D) >= 0.0)
+    assert s["dissipated_energy_mJ"] == D[-1]
+    # the wake band (full width, mirrored quarter) is a few l = 0.6 mm wide
+    assert 0.6 < s["wake_band_width_mm"] < 3.0
 
 
 def _run(limit, out):

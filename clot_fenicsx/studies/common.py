@@ -314,9 +314,10 @@ def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseRe
                           f"u = {rec.displacement:.3g} mm (level {level:.3g})")
             state["snaps"].append((level, s))
             state["next"] += 1
-        if case.snapshot_peak and abs(rec.force) > state["fmax"]:
+        if abs(rec.force) > state["fmax"]:
             state["fmax"] = abs(rec.force)
-            state["peak_snap"] = snap.take(rec.t, rec.displacement, f"peak: {label}")
+            if case.snapshot_peak:
+                state["peak_snap"] = snap.take(rec.t, rec.displacement, f"peak: {label}")
         if case.stop_drop is not None and state["fmax"] > 0:
             if abs(rec.force) < (1.0 - case.stop_drop) * state["fmax"]:
                 raise _Stop()
