@@ -46,6 +46,11 @@ class SimulationError(RuntimeError):
     pass
 
 
+#: how often one step is repeated with a smaller dt because its damage increment exceeded
+#: ``TimeStepping.damage_increment`` (each time dt shrinks to 0.25-0.8 of its value)
+MAX_DAMAGE_REPEATS = 8
+
+
 @dataclass(frozen=True)
 class TimeStepping:
     """Adaptive backward-Euler time stepping (s)."""
@@ -416,8 +421,10 @@ class Simulation:
         st = self.stepping
         dt = st.dt
         dt_max = st.dt_max or st.dt
-        # never go below the initial step cut max_cutbacks times (nor below dt_min)
-        dt_min = max(st.dt_min or 0.0, st.dt * 0.5**st.max_cutbacks)
+        # each step may be cut max_cutbacks times from where it started, so that dt can keep
+        # shrinking over several steps (a running crack); never below dt_min (default: 1e-6
+        # of the first dt)
+        dt_min = st.dt_min or st.dt * 1e-6
         t = 0.0
         step = 0
         try:
@@ -429,7 +436,8 @@ class Simulation:
                 nxt = [bt for bt in breaks if bt > t * (1 + 1e-12) + 1e-15]
                 if nxt and t + dt_try > nxt[0]:
                     dt_try = nxt[0] - t
-                cut = 0
+                cut = 0  # failures of this step
+                repeats = 0  # repetitions for a too large damage increment
                 limited = False
                 while True:
                     t0 = time.perf_counter()
@@ -438,10 +446,10 @@ class Simulation:
                         dd = self._damage_increment()
                         lim = st.damage_increment
                         if (lim is not None and dd > lim and dt_try / 2 >= dt_min
-                                and cut < st.max_cutbacks):
+                                and repeats < MAX_DAMAGE_REPEATS):
                             # too much damage in one step: repeat it with a smaller dt
                             self._restore()
-                            cut += 1
+                            repeats += 1
                             limited = True
                             new = dt_try * max(0.25, 0.8 * lim / dd)
                             if self.comm.rank == 0:
@@ -471,7 +479,7 @@ class Simulation:
                 step += 1
                 t += dt_try
                 self.accept(step, t, dt_try, its, passes, time.perf_counter() - t0)
-                if cut == 0 and its <= st.easy_iterations * passes:
+                if cut == 0 and repeats == 0 and its <= st.easy_iterations * passes:
                     dt = min(dt_try * st.growth, dt_max)
                 else:
                     dt = dt_try

@@ -104,7 +104,11 @@ def _setup_for(rate: float, u_end: float):
                 out |= np.hypot(p[:, 0] - c[0], p[:, 1] - c[1]) < 3.0 * d.pin_radius
             return out
 
+        def right_edge(p):  # the free edge opposite the notch, where the crack arrives
+            return p[:, 0] >= d.width * (1.0 - 1e-6)
+
         return CaseSetup(conditions=[], extra_terms=[load, fixture], reaction=load,
+                         separation=(near_notch, right_edge),
                          window=(max(a - 3.0, 0.0), min(a + 9.0, d.width), -5.0, 5.0),
                          origin=tip, sites={"notch": near_notch, "grip": near_grips},
                          crack_zone=lambda p: ~near_grips(p),  # the tip: not a bearing zone
