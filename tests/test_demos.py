@@ -107,6 +107,23 @@ def test_plate_band_width_and_peak_grow_with_cd(plate):
 
 
 @demo
+def test_plate_cracks_run_to_separation(plate):
+    """The crack starts at the hole and separates the plate (force < 5 % of the peak and a
+    broken band to the outer edge) on every mesh of the ladder, at the same load-point
+    displacement within 2 % (measured 1.910-1.928 mm); also for c_d0/beta_d = 0.09 mm^2. (The
+    widest band, 1.44 mm^2, stalls at 16 % of its peak: docs/fracture.md, "Where it stands".)"""
+    res = plate[0]["results"]
+    print("separated", res["separated"], "at", res["separation_displacements_mm"])
+    ladder = ["mesh_h0.3", "mesh_h0.2", "mesh_h0.15"]
+    for name in ladder + ["cd_0.09"]:
+        assert res["separated"][name] is True, name
+        assert res["initiation_sites"][name] == "hole", name
+        assert res["dissipated_energies_mJ"][name] > 0, name
+    u = np.array([res["separation_displacements_mm"][k] for k in ladder])
+    assert (u.max() - u.min()) / u.mean() < 0.02
+
+
+@demo
 def test_plate_meshes_resolve_the_length_scale(plate):
     """Every quick case has h_min <= l / 2 (else the results would be mesh artefacts)."""
     for name, case in plate[0]["cases"].items():

@@ -37,8 +37,8 @@ FULL = {
     "cd": 0.02,
     "cd_study": (0.0025, 0.02, 0.16),
     "cd_mesh": "moderate",
-    "u_end": 3.0, "du": 0.05, "du_max": 0.1, "stop_drop": 0.5, "every": 10,
-    "max_cutbacks": 6, "petsc": None,
+    "u_end": 3.0, "du": 0.05, "du_max": 0.1, "stop_drop": None, "every": 10,
+    "max_cutbacks": 12, "petsc": None, "damage_increment": 0.1,
     "mesh": {},
 }
 QUICK = {
@@ -46,8 +46,8 @@ QUICK = {
     "cd": 0.36,
     "cd_study": (0.09, 0.36, 1.44),
     "cd_mesh": "h0.15",
-    "u_end": 3.0, "du": 0.15, "du_max": 0.3, "stop_drop": 0.2, "every": 5,
-    "max_cutbacks": 4, "petsc": {"snes_max_it": 15},
+    "u_end": 3.0, "du": 0.15, "du_max": 0.3, "stop_drop": None, "every": 5,
+    "max_cutbacks": 12, "petsc": {"snes_max_it": 15}, "damage_increment": 0.1,
     # the quick resolution's coarse far field (h_max 1.5, h_hole 0.4) with the band refined
     "mesh": {"resolution": "quick", "refine_height": 2.5},
 }
@@ -104,8 +104,9 @@ def _case(name, label, mesh_key, h, cd, cfg):
     spec = _specimen(mesh_key if not cfg["mesh"] else h, cfg)
     return Case(name=name, label=label, specimen=spec, params=params, setup=_setup,
                 rate=RATE, u_end=cfg["u_end"], du=cfg["du"], du_max=cfg["du_max"],
-                stop_drop=cfg["stop_drop"], snapshots=(), every=cfg["every"],
-                max_cutbacks=cfg["max_cutbacks"], petsc_options=cfg["petsc"],
+                stop_drop=cfg["stop_drop"], stop_at_separation=True, snapshots=(),
+                every=cfg["every"], max_cutbacks=cfg["max_cutbacks"], petsc_options=cfg["petsc"],
+                damage_increment=cfg["damage_increment"],
                 meta={"cd0_over_beta_mm2": cd, "l_mm": length_scale(cd),
                       "h_min_over_l": h / length_scale(cd)})
 
@@ -194,12 +195,12 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
                 bool(wspread < 0.25) if math.isfinite(wspread) else None,
                 "criterion used here: spread < 25 %")
     wc = [bands[r.name].get("band_width_region_mm", math.nan) for r in cd_results]
+    ls = np.array([length_scale(c) for c in cfg["cd_study"]])
     study.claim("Fig. 12", "the damage zone bandwidth broadens with the increase of c_d/β_d",
                 "band widths " + ", ".join(f"{w:.3g}" for w in wc) + " mm for c_d0/β_d = "
                 + ", ".join(f"{c:g}" for c in cfg["cd_study"]) + " mm² (at d_max = "
                 + ", ".join(f"{bands[r.name].get('d_max', 0):.2g}" for r in cd_results) + ")",
                 bool(np.all(np.diff(wc) > 0)) if np.isfinite(wc).all() else None)
-    ls = np.array([length_scale(c) for c in cfg["cd_study"]])
     if np.isfinite(wc).all() and min(wc) > 0:
         slope = float(np.polyfit(np.log(ls), np.log(wc), 1)[0])
         study.numbers["band_width_exponent_vs_l"] = slope
@@ -219,6 +220,34 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
                 "u_c " + ", ".join(f"{u:.3g}" for u in uc) + " mm",
                 bool(np.all(np.diff(uc) > 0)),
                 "" if passed else "not every run passed its maximum")
+
+    # ---- fracture to separation (docs/fracture.md)
+    everyone = ladder + [r for r in cd_results if r not in ladder]
+    sep = {r.name: r.summary() for r in everyone}
+    study.numbers.update({
+        "separated": {k: v.get("separated") for k, v in sep.items()},
+        "separation_displacements_mm": {k: v["last_displacement_mm"] for k, v in sep.items()},
+        "initiation_sites": {k: v.get("initiation_site") for k, v in sep.items()},
+        "crack_speeds_mm_s": {k: v.get("crack_speed_mm_s") for k, v in sep.items()},
+        "dissipated_energies_mJ": {k: v.get("dissipated_energy_mJ") for k, v in sep.items()},
+        "cd_wake_band_widths_mm": [sep[r.name].get("wake_band_width_mm") for r in cd_results],
+    })
+    study.claim("Sec. 4.1", "the crack runs from the hole edge through the ligament",
+                ", ".join(f"{r.name}: {sep[r.name].get('initiation_site')}, "
+                          f"{'separated' if sep[r.name].get('separated') else 'not separated'} "
+                          f"at u = {sep[r.name]['last_displacement_mm']:.3f} mm" for r in everyone),
+                all(sep[r.name].get("separated") and sep[r.name].get("initiation_site") == "hole"
+                    for r in everyone),
+                "separated: force < 5 % of the peak and a d >= 0.95 d_cri band from the hole "
+                "to the outer edge")
+    ww = [sep[r.name].get("wake_band_width_mm") for r in cd_results]
+    if all(w is not None and w > 0 for w in ww):
+        slope_w = float(np.polyfit(np.log(ls), np.log(ww), 1)[0])
+        study.numbers["wake_band_width_exponent_vs_l"] = slope_w
+        study.claim("Fig. 12", "the damage band behind the crack tip broadens with c_d/β_d",
+                    "wake band widths " + ", ".join(f"{w:.3g}" for w in ww) + " mm, log-log "
+                    f"slope vs l {slope_w:.2f}", bool(np.all(np.diff(ww) > 0)),
+                    "measured across the crack halfway along it in the last state")
 
     # ---- figures
     if plots and study.rank0:
