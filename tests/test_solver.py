@@ -1,0 +1,61 @@
+"""The SNES wrapper's convergence test (clot_fenicsx.solver): the absolute tolerance scaled by
+a force of the problem (``NonlinearSolver.set_reference``, docs/coupled.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import ufl
+from dolfinx import fem, mesh
+from mpi4py import MPI
+
+from clot_fenicsx import compat
+from clot_fenicsx.solver import NonlinearSolver, SolverError
+
+
+def _problem(prefix):
+    """-div((1 + u^2) grad u) = 10 on the unit square, u = 0 on the boundary (nonlinear, so
+    Newton needs several iterations)."""
+    msh = mesh.create_unit_square(MPI.COMM_WORLD, 8, 8)
+    V = compat.function_space(msh, compat.scalar_element(msh.ufl_cell(), 1))
+    u = fem.Function(V)
+    v = ufl.TestFunction(V)
+    F = (1 + u**2) * ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx - 10.0 * v * ufl.dx
+    J = ufl.derivative(F, u, ufl.TrialFunction(V))
+    fdim = msh.topology.dim - 1
+    msh.topology.create_connectivity(fdim, msh.topology.dim)
+    facets = mesh.exterior_facet_indices(msh.topology)
+    zero = fem.Constant(msh, 0.0)
+    bc = fem.dirichletbc(zero, fem.locate_dofs_topological(V, fdim, facets), V)
+    # no relative test, no absolute test: only the reference scale can stop the solve
+    opts = {"snes_rtol": 0.0, "snes_atol": 0.0, "snes_max_it": 8}
+    return NonlinearSolver(F, J, u, [bc], prefix=prefix, options=opts, name="reference_test"), u
+
+
+def test_reference_scale_is_the_convergence_test():
+    solver, u = _problem("ref_a_")
+    with pytest.raises(SolverError, match="did not converge"):
+        solver.solve()  # atol = rtol = 0: never converged (it ends at the round-off floor)
+    u.x.array[:] = 0.0
+    solver.set_reference(2.0, 1e-6)
+    assert solver.tolerances == (0.0, pytest.approx(2e-6))
+    res = solver.solve()
+    norms = np.array(res.residual_norms)
+    assert norms[-1] <= 2e-6 < norms[-2]  # stops at the first iterate below 1e-6 x 2
+    assert res.iterations < 8
+    solver.destroy()
+
+
+def test_reference_must_be_finite_and_non_negative():
+    solver, _ = _problem("ref_b_")
+    for ref, tol in ((-1.0, 1e-8), (np.nan, 1e-8), (1.0, -1e-8)):
+        with pytest.raises(ValueError, match="finite and >= 0"):
+            solver.set_reference(ref, tol)
+    solver.destroy()
+
+
+def test_coupled_problem_checks_reference_tol():
+    from clot_fenicsx.simulation import CoupledProblem
+
+    with pytest.raises(ValueError, match="reference_tol"):
+        CoupledProblem(None, None, {}, None, [], reference_tol=0.1)
