@@ -113,3 +113,22 @@ def integral(msh, expr, measure) -> float:
     """Global integral of a UFL expression (collective)."""
     value = fem.assemble_scalar(compat.form(expr * measure, name="test_integral"))
     return msh.comm.allreduce(value, op=MPI.SUM)
+
+
+def grid_points(nx: int, ny: int, x=(0.0, 10.0), y=(-2.0, 2.0)) -> np.ndarray:
+    """(nx+1)(ny+1) x 2 points of a structured grid on [x0, x1] x [y0, y1] (x-major)."""
+    X, Y = np.meshgrid(np.linspace(*x, nx + 1), np.linspace(*y, ny + 1), indexing="ij")
+    return np.column_stack([X.ravel(), Y.ravel()])
+
+
+def structured_snapshot(nx: int, ny: int, x=(0.0, 10.0), y=(-2.0, 2.0)):
+    """A FieldSnapshot without fields on the structured grid, each square split into two
+    triangles (for post-processing tests on synthetic fields)."""
+    from clot_fenicsx.postprocess import FieldSnapshot
+
+    pts = grid_points(nx, ny, x, y)
+    idx = np.arange(pts.shape[0]).reshape(nx + 1, ny + 1)
+    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    cells = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return FieldSnapshot(pts, cells)

@@ -28,7 +28,7 @@ import math
 
 import numpy as np
 import pytest
-from helpers import tagged_rectangle
+from helpers import grid_points, structured_snapshot, tagged_rectangle
 from mpi4py import MPI
 
 from clot_fenicsx.crack import (
@@ -48,19 +48,11 @@ D_CRI = 0.8
 
 
 def grid(nx=50, ny=20, x=(0.0, 10.0), y=(-2.0, 2.0)):
-    xs = np.linspace(*x, nx + 1)
-    ys = np.linspace(*y, ny + 1)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    return np.column_stack([X.ravel(), Y.ravel()])
+    return grid_points(nx, ny, x, y)
 
 
 def structured(nx, ny, x, y) -> FieldSnapshot:
-    pts = grid(nx, ny, x, y)
-    idx = np.arange(pts.shape[0]).reshape(nx + 1, ny + 1)
-    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
-    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    cells = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    return FieldSnapshot(pts, cells)
+    return structured_snapshot(nx, ny, x, y)
 
 
 # --------------------------------------------------------------------------- helpers

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import structured_snapshot
 from mpi4py import MPI
 
 from clot_fenicsx.postprocess import (
@@ -33,15 +34,7 @@ from clot_fenicsx.postprocess import (
 
 
 def structured(nx=80, ny=80, x=(0.0, 10.0), y=(-5.0, 5.0)) -> FieldSnapshot:
-    xs = np.linspace(*x, nx + 1)
-    ys = np.linspace(*y, ny + 1)
-    X, Y = np.meshgrid(xs, ys, indexing="ij")
-    pts = np.column_stack([X.ravel(), Y.ravel()])
-    idx = np.arange(pts.shape[0]).reshape(nx + 1, ny + 1)
-    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
-    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    cells = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    return FieldSnapshot(pts, cells)
+    return structured_snapshot(nx, ny, x, y)
 
 
 # --------------------------------------------------------------------------- curves
