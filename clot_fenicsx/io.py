@@ -22,9 +22,12 @@ from . import compat
 
 
 class HistoryWriter:
-    """CSV rows written and flushed by rank 0 as they come (nothing is lost on a crash)."""
+    """CSV rows written and flushed by rank 0 as they come (nothing is lost on a crash).
 
-    def __init__(self, path, columns, comm):
+    ``comments``: metadata written above the column names as ``# key: value`` lines (read
+    the file with :func:`read_history` or ``pandas.read_csv(path, comment="#")``)."""
+
+    def __init__(self, path, columns, comm, comments: dict | None = None):
         self.columns = list(columns)
         self.comm = comm
         self.path = Path(path)
@@ -32,6 +35,9 @@ class HistoryWriter:
         if comm.rank == 0:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.path, "w", newline="")
+            for key, value in (comments or {}).items():
+                text = " ".join(str(value).split())  # one line per entry
+                self._fh.write(f"# {key}: {text}\n")
             self._writer = csv.writer(self._fh)
             self._writer.writerow(self.columns)
             self._fh.flush()
@@ -45,6 +51,25 @@ class HistoryWriter:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
+
+
+def read_history(path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Columns (name -> float array) and metadata (the ``# key: value`` lines) of a
+    history.csv written by :class:`HistoryWriter`."""
+    meta, rows, names = {}, [], None
+    with open(path, newline="") as fh:
+        for line in fh:
+            if line.startswith("#"):
+                key, _, value = line[1:].partition(":")
+                meta[key.strip()] = value.strip()
+            elif names is None:
+                names = next(csv.reader([line]))
+            elif line.strip():
+                rows.append([float(v) for v in next(csv.reader([line]))])
+    if names is None:
+        raise ValueError(f"{path}: no column names (not a history file)")
+    data = np.array(rows, dtype=float).reshape(len(rows), len(names))
+    return {n: data[:, i] for i, n in enumerate(names)}, meta
 
 
 def _fmt(v):

@@ -21,6 +21,7 @@ Everything written before a failure (CSV rows, XDMF steps) stays on disk.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -88,6 +89,16 @@ class OutputOptions:
     every: int = 1  # write fields every N accepted steps (0: never)
     history_name: str = "history.csv"
     fields_name: str = "fields.xdmf"
+    #: run metadata written as "# key: value" lines above the history's column names
+    metadata: dict | None = None
+    #: derived fields written besides u, p, Ybar (names of CoupledProblem.output_fields;
+    #: None: all)
+    fields: tuple | None = None
+
+
+#: columns of history.csv (the fields of StepRecord but its timings)
+HISTORY_COLUMNS = ("step", "t", "dt", "displacement", "force", "snes_iterations",
+                   "stagger_passes", "wall_time")
 
 
 @dataclass
@@ -227,9 +238,10 @@ def compat_transpose_F(F3, gdim):
 
 class Simulation:
     def __init__(self, problem: CoupledProblem, stepping: TimeStepping,
-                 output: OutputOptions | None = None, on_step=None):
+                 output: OutputOptions | None = None, on_step=None, restart: dict | None = None):
         """``on_step(simulation, record)`` is called after every accepted step (e.g. to
-        record extra reactions or write extra output)."""
+        record extra reactions or write extra output); ``restart``: a :meth:`state_dict` to
+        continue from (``clot_fenicsx.checkpoint``)."""
         self.problem = problem
         self.on_step = on_step
         self.stepping = stepping
@@ -242,17 +254,40 @@ class Simulation:
         self._dt_prev = None
         self.timings = {"return_map": 0.0, "output": 0.0}
         self._aitken = AitkenRelaxation(problem.state) if problem.state is not None else None
-        if self.output.directory is not None:
-            d = Path(self.output.directory)
-            self._history = HistoryWriter(
-                d / self.output.history_name,
-                ["step", "t", "dt", "displacement", "force", "snes_iterations",
-                 "stagger_passes", "wall_time"],
-                self.comm,
-            )
-            if self.output.every > 0:
-                self._fields = FieldWriter(d / self.output.fields_name, problem.mesh,
-                                           problem.w, problem.output_fields(), problem.dx)
+        # loop state (state_dict): time, next time step, accepted steps; XDMF part number
+        self.t, self.dt, self.step = 0.0, stepping.dt, 0
+        self.segment = 0
+        self.cutbacks = 0  # time-step cut-backs of this process's run (not checkpointed)
+        self.status = "not started"
+        if restart is not None:
+            self.load_state_dict(restart)
+        else:
+            self._open_output()
+
+    def _open_output(self, rows=()):
+        """(Re)open history.csv, rewritten with ``rows``, and the XDMF file of this segment:
+        fields.xdmf, then fields.1.xdmf, ... after each restart (XDMF cannot be appended)."""
+        self.close()
+        if self.output.directory is None:
+            return
+        d = Path(self.output.directory)
+        self._history = HistoryWriter(d / self.output.history_name, HISTORY_COLUMNS,
+                                      self.comm, comments=self.output.metadata)
+        for r in rows:
+            self._history.write(vars(r))
+        if self.output.every > 0:
+            name = self.output.fields_name
+            if self.segment:
+                name = f"{Path(name).stem}.{self.segment}{Path(name).suffix}"
+            derived = self.problem.output_fields()
+            if self.output.fields is not None:
+                unknown = sorted(set(self.output.fields) - set(derived))
+                if unknown:
+                    raise ValueError(f"output fields {unknown} are unknown; known: "
+                                     f"{sorted(derived)} (u, p and Ybar are always written)")
+                derived = {k: v for k, v in derived.items() if k in self.output.fields}
+            self._fields = FieldWriter(d / name, self.problem.mesh, self.problem.w, derived,
+                                       self.problem.dx)
 
     # ------------------------------------------------------------------
     def _loaded_displacement(self, t):
@@ -364,20 +399,73 @@ class Simulation:
                      dt, rec.displacement, rec.force, its, passes, wall)
         return rec
 
-    def run(self) -> list[StepRecord]:
+    # ------------------------------------------------------------------ loop state
+    def state_dict(self) -> dict:
+        """Everything the loop needs to continue exactly from the last accepted step:
+        ``fields`` (this rank's local arrays: the mixed solution and its last two accepted
+        values, every internal variable current and committed, point-major) and ``loop``
+        (t, dt, step, the convergence-test reference, the step records; the same on every
+        rank). ``clot_fenicsx.checkpoint`` writes it; :meth:`load_state_dict` restores it.
+        Call between steps only."""
+        pb = self.problem
+        fields = {"w": pb.w.x.array.copy(), "w_n": pb.w_n.x.array.copy()}
+        if self._w_prev is not None:
+            fields["w_prev"] = self._w_prev.copy()
+        if pb.state is not None:
+            for name in pb.state.current:
+                fields[f"current/{name}"] = pb.state.get(name)
+                fields[f"committed/{name}"] = pb.state.get(name, committed=True)
+        loop = {"t": self.t, "dt": self.dt, "step": self.step, "dt_prev": self._dt_prev,
+                "reference": pb.solver.reference, "reference_tol": pb.solver.reference_tol,
+                "records": [dataclasses.asdict(r) for r in self.records],
+                "segment": self.segment}
+        return {"fields": fields, "loop": loop}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict` (fields as local arrays of this rank); the history file
+        is rewritten with the restored rows and fields continue in a new XDMF part."""
+        pb = self.problem
+        a, loop = state["fields"], state["loop"]
+        names = [] if pb.state is None else list(pb.state.current)
+        expected = {"w", "w_n"} | {f"{k}/{n}" for k in ("current", "committed") for n in names}
+        missing = sorted(expected - set(a))
+        if missing:
+            raise SimulationError(f"checkpoint holds no {missing}: not a checkpoint of this "
+                                  "problem")
+        for key in ("w", "w_n"):
+            f = getattr(pb, key)
+            f.x.array[:] = a[key]
+        for name in names:
+            pb.state.set(name, a[f"current/{name}"])
+            pb.state.layout.set(pb.state.committed[name], pb.state.specs[name].shape,
+                                a[f"committed/{name}"])
+        self._w_prev = a["w_prev"].copy() if "w_prev" in a else None
+        self._dt_prev = loop["dt_prev"]
+        pb.solver.set_reference(loop["reference"], loop["reference_tol"])
+        self.t, self.dt, self.step = loop["t"], loop["dt"], loop["step"]
+        self.records = [StepRecord(**r) for r in loop["records"]]
+        self.segment = loop["segment"] + 1
+        self._open_output(rows=self.records)
+
+    # ------------------------------------------------------------------ the loop
+    def run(self, stop=None) -> list[StepRecord]:
+        """Step from the current loop state (t = 0, or a restored :meth:`state_dict`) to
+        ``t_end``. ``stop(simulation, record) -> str | None`` is asked after every accepted
+        step: a string ends the run there with that :attr:`status` (e.g. "separated");
+        otherwise the status is "completed" at t_end. Raises :class:`SimulationError` when a
+        step fails after all cut-backs (everything accepted before stays written)."""
         st = self.stepping
-        dt = st.dt
         dt_max = st.dt_max or st.dt
         # each step may be cut max_cutbacks times from where it started, so that dt can keep
         # shrinking over several steps (a running crack); never below dt_min (default: 1e-6
         # of the first dt)
         dt_min = st.dt_min or st.dt * 1e-6
-        t = 0.0
-        step = 0
+        self.status = "running"
         try:
             breaks = sorted({float(bt) for c in self.problem.dirichlet.conditions
                              if getattr(c, "path", None) for bt, _ in c.path})
-            while t < st.t_end * (1 - 1e-12):
+            while self.t < st.t_end * (1 - 1e-12):
+                t, dt, step = self.t, self.dt, self.step
                 dt_try = min(dt, st.t_end - t)
                 # land exactly on the kinks of piecewise-linear load paths
                 nxt = [bt for bt in breaks if bt > t * (1 + 1e-12) + 1e-15]
@@ -411,6 +499,7 @@ class Simulation:
                             # where and how the last iterate failed, before the roll-back
                             where = failure_summary(self.problem)
                             self._restore()
+                            self.status = "failed"
                             raise SimulationError(
                                 f"step {step + 1} at t = {t + dt_try:.6g} s (load-point "
                                 f"displacement {self._loaded_displacement(t + dt_try):.6g}) "
@@ -423,9 +512,9 @@ class Simulation:
                             log.warning("step %d: %s; cutting dt to %.3g", step + 1, err,
                                         dt_try / 2)
                         dt_try /= 2
+                self.cutbacks += cut
                 step += 1
                 t += dt_try
-                self.accept(step, t, dt_try, its, passes, time.perf_counter() - t0)
                 if cut == 0 and repeats == 0 and its <= st.easy_iterations * passes:
                     dt = min(dt_try * st.growth, dt_max)
                 else:
@@ -435,6 +524,15 @@ class Simulation:
                     dt = min(dt, max(dt_try * 0.8 * st.damage_increment / dd, dt_min))
                     if limited and self.comm.rank == 0:
                         log.info("step %d: accepted with damage increment %.3g", step, dd)
+                # the loop state is that of the accepted step before anyone looks at it
+                self.t, self.dt, self.step = t, dt, step
+                rec = self.accept(step, t, dt_try, its, passes, time.perf_counter() - t0)
+                if stop is not None:
+                    why = stop(self, rec)
+                    if why:
+                        self.status = why
+                        return self.records
+            self.status = "completed"
         finally:
             self.close()
         return self.records
@@ -442,6 +540,7 @@ class Simulation:
     def close(self):
         if self._history is not None:
             self._history.close()
+            self._history = None
         if self._fields is not None:
             self._fields.close()
             self.final_fields = self._fields.fields()

@@ -237,7 +237,9 @@ def _finished_rate_run(folder, rates_and_peaks, quick=True):
     """A synthetic finished sent-rates folder: one case per (rate, text, u_c, F_max), curves
     rising linearly to F_max at u_c and then falling 3 %, a peak snapshot on two triangles."""
     from clot_fenicsx.postprocess import FieldSnapshot
-    from clot_fenicsx.studies.common import CaseResult, Study, _write_curve, peak
+    from clot_fenicsx.cases import CaseResult, write_curve
+    from clot_fenicsx.postprocess import peak
+    from clot_fenicsx.studies.common import Study
 
     study = Study("sent-rates", "synthetic", folder, quick=quick)
     for rate, text, uc, fmax in rates_and_peaks:
@@ -256,7 +258,7 @@ def _finished_rate_run(folder, rates_and_peaks, quick=True):
             meta={"rate_mm_per_s": rate, "n_fib": 0.35}, peak_snapshot=snap,
             last_snapshot=snap))
         if study.rank0:
-            _write_curve(study.out / "curves" / f"{name}.csv", curve)
+            write_curve(study.out / "curves" / f"{name}.csv", curve)
             snap.save(study.out / "snapshots" / f"{name}_peak.npz")
             snap.save(study.out / "snapshots" / f"{name}_last.npz")
     study.write()

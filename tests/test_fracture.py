@@ -15,7 +15,7 @@ import pytest
 from mpi4py import MPI
 
 from clot_fenicsx.studies import plate_hole
-from clot_fenicsx.studies.common import run_case
+from clot_fenicsx.driver import run_case
 
 WORLD = MPI.COMM_WORLD
 

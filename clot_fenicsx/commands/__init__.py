@@ -14,7 +14,8 @@ import argparse
 __all__ = ["COMMANDS", "add_command", "standalone_parser"]
 
 #: Sub-command modules, in the order ``clot-fenicsx --help`` lists them.
-COMMANDS: tuple[str, ...] = ("params", "material_point", "demo", "bench")
+COMMANDS: tuple[str, ...] = ("init", "check", "run", "params", "material_point", "demo",
+                             "bench")
 
 
 def add_command(subparsers, name: str, help: str, epilog: str, add_arguments):

@@ -1,4 +1,4 @@
-r"""Shared machinery of the paper demos: run a case, collect curves and fields, write outputs.
+r"""Shared machinery of the paper demos: run their cases, write figures, summary and report.
 
 A demo (``clot-fenicsx demo NAME``) is a :class:`Study`: a list of :class:`Case`\ s (one
 specimen, parameter set, boundary conditions and load range each), run one after the other on
@@ -14,9 +14,9 @@ the same communicator, and a report. Output folder layout (``results/NAME`` by d
     cases/<case>/           history.csv and fields.xdmf (every ``every`` steps) of the time loop
     snapshots/<case>_*.npz  fields gathered at chosen load levels (postprocess.FieldSnapshot)
 
-A case ends when the load reaches ``u_end``, when the force has dropped by ``stop_drop``
-below its maximum, or when the solver fails (then the curve up to the last accepted step is
-kept and the failure is recorded in the summary; nothing is hidden).
+Each case runs through the package's one case driver (:class:`clot_fenicsx.driver.CaseRun`,
+the same as ``clot-fenicsx run``); this module adds what a demo has beyond its cases: the
+figures, the paper's statements next to the measured numbers, summary.json and report.md.
 
 Everything is collective (call on every rank); only rank 0 writes files and plots.
 """
@@ -27,16 +27,25 @@ import dataclasses
 import json
 import logging
 import math
-import re
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from mpi4py import MPI
 
-from ..postprocess import FieldSnapshot, Peak, peak
+# the cases and their driver live in the package (clot_fenicsx.cases, clot_fenicsx.driver);
+# re-exported here for the study modules
+from ..cases import (
+    Case,
+    CaseResult,
+    CaseSetup,
+    fracture_regularisation,
+    length_scale,
+    model_parameters,
+)
+from ..driver import _sanitize, run_case
+from ..postprocess import FieldSnapshot, peak
 
 __all__ = [
     "Case",
@@ -53,376 +62,6 @@ __all__ = [
 ]
 
 log = logging.getLogger("clot_fenicsx.studies")
-
-
-def fracture_regularisation() -> dict | None:
-    """The parameter overrides that let the solver continue past the force maximum
-    (``clot_fenicsx.parameters.FRACTURE_REGULARISATION``: viscous damage, residual stiffness;
-    not in the paper), or None if this version of the package has none."""
-    from .. import parameters
-
-    reg = getattr(parameters, "FRACTURE_REGULARISATION", None)
-    return dict(reg) if reg else None
-
-
-#: Load-point speed (mm/s) for which FRACTURE_REGULARISATION's tau_d was chosen (the notched
-#: strip of docs/parameters.md, "Loading past the peak force": 0.1 s at 0.5 mm/s).
-REGULARISATION_REFERENCE_RATE = 0.5
-
-
-def model_parameters(params, regularise: bool = True, rate: float | None = None):
-    """``params`` with :func:`fracture_regularisation` applied when ``regularise`` (and
-    available); the paper's rate-independent law otherwise.
-
-    With ``rate`` (load-point speed, mm/s) the damage relaxation time is scaled to the same
-    load-point travel per relaxation time as the reference, tau_d = tau_d,ref x 0.5 mm/s / rate
-    (0.05 mm): small against the time to the peak at every rate (the rule of
-    docs/parameters.md), and the same lag in displacement for every rate of a rate study, so
-    that the regularisation does not bias the comparison between rates."""
-    reg = fracture_regularisation() if regularise else None
-    if not reg:
-        return params
-    if rate is not None and "tau_d" in reg and reg["tau_d"] > 0:
-        reg["tau_d"] = reg["tau_d"] * REGULARISATION_REFERENCE_RATE / rate
-    return params.with_overrides(reg)
-
-
-def length_scale(cd0_over_beta: float) -> float:
-    """Nonlocal length l = sqrt(c_d0/beta_d) (mm)."""
-    return math.sqrt(cd0_over_beta)
-
-
-# --------------------------------------------------------------------------- cases
-
-@dataclass
-class CaseSetup:
-    """What a case's ``setup`` returns for its specimen and model.
-
-    conditions: boundary conditions (clot_fenicsx.boundary); extra_terms: e.g. rigid pins;
-    reaction: CoupledProblem's ``reaction`` (None: first moving Displacement, or a pin);
-    probes: extra curve columns, name -> (group, component) of a reaction (N, from
-        ``CoupledProblem.reaction_of``) or a callable ``f(problem, t) -> float`` (e.g. a
-        prescribed displacement);
-    window: (x_min, x_max, y_min, y_max) of the zoomed contour plots;
-    separation: (source, target) predicates on (N, 2) reference coordinates (crack origin,
-        opposite free edge) for the ``separated`` measure (None: not measured);
-    crack measures (``clot_fenicsx.crack``, docs/fracture.md "Measures"):
-    origin: (x, y) crack origin of the tip and crack length (None: the initiation point);
-    sites: name -> predicate on (N, 2) reference coordinates, the initiation-site labels;
-    crack_zone: predicate on (N, 2) coordinates, where the crack tip may lie (None: anywhere);
-    diffusivity: D (mm^2/s) of the transport length D / V_c (None: not computed);
-    mirror: the crack runs on a symmetry line of the model (the wake band width is twice the
-        half-width measured on the mesh).
-    """
-
-    conditions: list
-    extra_terms: list = field(default_factory=list)
-    reaction: object = None
-    probes: dict = field(default_factory=dict)
-    window: tuple | None = None
-    separation: tuple | None = None
-    origin: tuple | None = None
-    sites: dict = field(default_factory=dict)
-    crack_zone: Callable | None = None
-    diffusivity: float | None = None
-    mirror: bool = False
-
-
-@dataclass
-class Case:
-    """One simulation of a study.
-
-    Attributes:
-        name: short id (file names); label: legend text.
-        specimen: ``f(comm) -> meshes.Specimen``.
-        params: ClotParameters.
-        setup: ``f(specimen, model) -> CaseSetup``.
-        rate: speed of the loaded displacement (mm/s): time = displacement / rate.
-        u_end: last load-point displacement (mm).
-        du, du_max: first and largest displacement increment (mm).
-        stop_drop: stop once the force is this fraction below its maximum (None: never).
-        stop_at_separation: stop once the specimen has separated (force below
-            SEPARATION_FORCE of its maximum and the crack band connecting the setup's
-            ``separation`` source and target; status "separated").
-        snapshots: load-point displacements (mm) at which the fields are gathered (the first
-            accepted step at or beyond each level).
-        snapshot_peak: also keep the fields at the step of maximum force.
-        snapshot_initial: also keep the fields of the initial state (first of ``snapshots``).
-        every: write fields.xdmf every N accepted steps (0: never).
-        max_cutbacks: time-step halvings before a step counts as failed.
-        growth: factor of the time step after an easy step.
-        damage_increment: largest damage increment per step (None: no limit; ``TimeStepping``).
-        petsc_options: SNES/KSP options of the case (e.g. ``{"snes_max_it": 15}``).
-        problem_options: further CoupledProblem keywords (e.g. ``{"stagger_tol": 1e-6}``).
-        meta: extra entries for summary.json.
-    """
-
-    name: str
-    label: str
-    specimen: Callable
-    params: object
-    setup: Callable
-    rate: float
-    u_end: float
-    du: float
-    du_max: float | None = None
-    stop_drop: float | None = 0.3
-    stop_at_separation: bool = False
-    snapshots: tuple = ()
-    snapshot_peak: bool = True
-    snapshot_initial: bool = False
-    every: int = 5
-    max_cutbacks: int = 6
-    growth: float = 1.5
-    damage_increment: float | None = None
-    petsc_options: dict | None = None
-    problem_options: dict = field(default_factory=dict)
-    meta: dict = field(default_factory=dict)
-
-
-@dataclass
-class CaseResult:
-    """Outcome of :func:`run_case` (the same on every rank, snapshots included)."""
-
-    name: str
-    label: str
-    curve: dict
-    peak: Peak | None
-    # "completed" | "stopped after the peak" | "separated" | "solver failed" | "error"
-    status: str
-    failure: str | None
-    wall_time: float
-    cpu_time: float  # CPU seconds of the busiest rank (insensitive to other jobs)
-    steps: int
-    cells: int
-    dofs: int
-    h_min: float
-    h_max: float
-    params: dict
-    meta: dict
-    snapshots: list = field(default_factory=list)  # FieldSnapshot at the requested levels
-    peak_snapshot: FieldSnapshot | None = None
-    last_snapshot: FieldSnapshot | None = None
-    window: tuple | None = None
-    specimen: object = None
-
-    def summary(self) -> dict:
-        out = {
-            "label": self.label,
-            "status": self.status,
-            "failure": self.failure,
-            "steps": self.steps,
-            "wall_time_s": round(self.wall_time, 2),
-            "cpu_time_s": round(self.cpu_time, 2),
-            "cells": self.cells,
-            "dofs": self.dofs,
-            "h_min_mm": self.h_min,
-            "h_max_mm": self.h_max,
-            "last_displacement_mm": float(self.curve["u"][-1]) if len(self.curve["u"]) else 0.0,
-            "max_damage": float(np.max(self.curve["d_max"])) if len(self.curve["d_max"]) else 0.0,
-            # how far down the softening branch the case got: last force / largest force
-            "force_end_over_max": (float(abs(self.curve["F"][-1]) / np.max(np.abs(self.curve["F"])))
-                                   if len(self.curve["F"]) and np.max(np.abs(self.curve["F"])) > 0
-                                   else None),
-        }
-        if self.peak is not None:
-            out["peak_force_N"] = self.peak.force
-            out["critical_displacement_mm"] = self.peak.displacement
-            out["peak_passed"] = self.peak.passed
-            out["drop_after_peak"] = self.peak.drop
-        out.update(self.meta)
-        out["parameters"] = self.params
-        return out
-
-
-class _Stop(Exception):
-    """Raised from the step hook to end a case early (after the peak, or separated)."""
-
-    def __init__(self, status: str = "stopped after the peak"):
-        super().__init__(status)
-        self.status = status
-
-
-def _sanitize(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_").lower()
-
-
-def run_case(case: Case, out: Path, comm=None, prefix: str = "study_") -> CaseResult:
-    """Run one case; write ``curves/<name>.csv``, ``cases/<name>/`` and snapshots. Collective."""
-    from ..constitutive import ClotModel
-    from ..crack import CrackMonitor
-    from ..field_plots import SnapshotProbe
-    from ..simulation import (
-        CoupledProblem,
-        OutputOptions,
-        Simulation,
-        SimulationError,
-        TimeStepping,
-    )
-
-    comm = comm or MPI.COMM_WORLD
-    out = Path(out)
-    t_start = time.perf_counter()
-    cpu_start = time.process_time()
-    specimen = case.specimen(comm)
-    model = ClotModel(case.params)
-    setup = case.setup(specimen, model)
-    problem = CoupledProblem(specimen.mesh, specimen.facet_tags, specimen.boundary_groups, model,
-                             setup.conditions, thickness=specimen.thickness,
-                             reaction=setup.reaction, extra_terms=setup.extra_terms,
-                             prefix=f"{prefix}{_sanitize(case.name)}_",
-                             petsc_options=case.petsc_options, **case.problem_options)
-    probes = {}
-    for key, spec in setup.probes.items():
-        if callable(spec):
-            probes[key] = (lambda f: (lambda t: f(problem, t)))(spec)
-        else:
-            probes[key] = (lambda g, c: (lambda t: problem.reaction_of(g, c)))(*spec)
-    snap = SnapshotProbe(problem)
-    crack = CrackMonitor(problem, case.params.d_cri, origin=setup.origin, sites=setup.sites,
-                         zone=setup.crack_zone, diffusivity=setup.diffusivity,
-                         mirror=setup.mirror,
-                         across=max(10.0 * length_scale(case.params.cd0_over_beta), 1.0))
-    dofs = problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs
-    cells = specimen.num_cells_global()
-    n_owned_q = problem.layout.num_owned_cells * problem.layout.points_per_cell
-
-    curve = {"step": [], "t": [], "u": [], "F": [], "d_max": []}
-    curve.update({k: [] for k in probes})
-    curve.update({k: [] for k in crack.columns})
-    levels = sorted(case.snapshots)
-    state = {"next": 0, "fmax": -math.inf, "peak_snap": None, "snaps": []}
-    case_dir = out / "cases" / case.name
-
-    def hook(rec):
-        d = problem.state.current["d"].x.array[:n_owned_q] if problem.state else np.zeros(1)
-        dmax = comm.allreduce(float(np.max(d, initial=0.0)), op=MPI.MAX)
-        curve["step"].append(rec.step)
-        curve["t"].append(rec.t)
-        curve["u"].append(rec.displacement)
-        curve["F"].append(rec.force)
-        curve["d_max"].append(dmax)
-        for k, f in probes.items():
-            curve[k].append(float(f(rec.t)))
-        for k, v in crack(rec.t, rec.displacement).items():
-            curve[k].append(v)
-        label = f"u = {rec.displacement:.3g} mm"
-        while (state["next"] < len(levels)
-               and rec.displacement >= levels[state["next"]] * (1 - 1e-9)):
-            level = levels[state["next"]]
-            s = snap.take(rec.t, rec.displacement,
-                          f"u = {rec.displacement:.3g} mm (level {level:.3g})")
-            state["snaps"].append((level, s))
-            state["next"] += 1
-        if abs(rec.force) > state["fmax"]:
-            state["fmax"] = abs(rec.force)
-            if case.snapshot_peak:
-                state["peak_snap"] = snap.take(rec.t, rec.displacement, f"peak: {label}")
-        if case.stop_drop is not None and state["fmax"] > 0:
-            if abs(rec.force) < (1.0 - case.stop_drop) * state["fmax"]:
-                raise _Stop()
-        if (case.stop_at_separation and setup.separation is not None and state["fmax"] > 0
-                and abs(rec.force) < SEPARATION_FORCE * state["fmax"]):
-            # the force test passed: is the band connected? (snapshot gathered on rank 0)
-            s = snap.take(rec.t, rec.displacement, f"separated: {label}")
-            band = False
-            if comm.rank == 0:
-                band = separation_measures([state["fmax"], rec.force], s, *setup.separation,
-                                           d_cri=case.params.d_cri)["crack_band_connected"]
-            if comm.bcast(band, root=0):
-                raise _Stop("separated")
-
-    if case.snapshot_initial:
-        state["snaps"].append((0.0, snap.take(0.0, 0.0, "initial state")))
-    du_max = case.du_max or case.du
-    stepping = TimeStepping(t_end=case.u_end / case.rate, dt=case.du / case.rate,
-                            dt_max=du_max / case.rate, max_cutbacks=case.max_cutbacks,
-                            growth=case.growth, damage_increment=case.damage_increment)
-    sim = Simulation(problem, stepping, OutputOptions(directory=str(case_dir), every=case.every),
-                     on_step=lambda _sim, rec: hook(rec))
-    status, failure = "completed", None
-    if comm.rank == 0:
-        log.info("case %s: %d cells, %d dofs, h_min %.3g mm, c_d0/beta_d %.4g mm^2 (l = %.3g mm)",
-                 case.name, cells, dofs, specimen.sizes.h_min, case.params.cd0_over_beta,
-                 length_scale(case.params.cd0_over_beta))
-    try:
-        sim.run()
-    except _Stop as stop:
-        status = stop.status
-    except SimulationError as err:
-        status, failure = "solver failed", str(err)[:1500]
-        if comm.rank == 0:
-            log.warning("case %s: %s", case.name, failure[:300])
-    finally:
-        sim.close()
-    last = snap.take(sim.records[-1].t if sim.records else 0.0,
-                     sim.records[-1].displacement if sim.records else 0.0,
-                     f"last: u = {sim.records[-1].displacement:.3g} mm" if sim.records else "rest")
-    wall = time.perf_counter() - t_start
-    cpu = comm.allreduce(time.process_time() - cpu_start, op=MPI.MAX)
-    arrays = {k: np.asarray(v, dtype=float) for k, v in curve.items()}
-    pk = peak(arrays["u"], arrays["F"]) if len(arrays["u"]) else None
-    sizes = specimen.sizes
-    # the snapshots were gathered on rank 0: share them, so that every rank computes the same
-    # numbers from them (band widths, crack angles) and returns the same summary
-    snaps, peak_snap, last = comm.bcast((state["snaps"], state["peak_snap"], last), root=0)
-    meta = dict(case.meta)
-    if setup.separation is not None and len(arrays["F"]):
-        meta.update(separation_measures(arrays["F"], last, *setup.separation,
-                                        d_cri=case.params.d_cri))
-    meta.update(crack.summary(last))
-    state["snaps"], state["peak_snap"] = snaps, peak_snap
-    result = CaseResult(
-        name=case.name, label=case.label, curve=arrays, peak=pk, status=status, failure=failure,
-        wall_time=wall, cpu_time=cpu, steps=len(sim.records), cells=cells, dofs=dofs,
-        h_min=sizes.h_min, h_max=sizes.h_max, params=case.params.to_dict(), meta=meta,
-        snapshots=[s for _, s in state["snaps"]], peak_snapshot=state["peak_snap"],
-        last_snapshot=last, window=setup.window, specimen=specimen,
-    )
-    if comm.rank == 0:
-        _write_curve(out / "curves" / f"{case.name}.csv", arrays)
-        for i, (lev, s) in enumerate(state["snaps"]):
-            s.save(out / "snapshots" / f"{case.name}_{i}_u{lev:g}.npz")
-        if state["peak_snap"] is not None:
-            state["peak_snap"].save(out / "snapshots" / f"{case.name}_peak.npz")
-        last.save(out / "snapshots" / f"{case.name}_last.npz")
-        msg = (f"case {case.name}: {status}, {len(sim.records)} steps, {wall:.1f} s"
-               + (f", peak {pk.force:.4g} N at u = {pk.displacement:.4g} mm "
-                  f"({'passed' if pk.passed else 'not passed'})" if pk else ""))
-        log.info(msg)
-    problem.solver.destroy()
-    return result
-
-
-#: Complete separation: the force below this fraction of its maximum, and a band of
-#: d >= SEPARATION_DAMAGE d_cri from the crack origin to the opposite free edge.
-SEPARATION_FORCE = 0.05
-SEPARATION_DAMAGE = 0.95
-
-
-def separation_measures(force, snapshot, source, target, d_cri: float | None = None) -> dict:
-    """``separated`` (bool: force below SEPARATION_FORCE of its maximum *and* a band of
-    d >= SEPARATION_DAMAGE d_cri connecting ``source`` to ``target`` in ``snapshot``, the last
-    state), and the band half alone (``crack_band_connected``); ``d_cri``: the parameter set's
-    damage bound (default 0.8, that of every preset)."""
-    from ..postprocess import band_connects
-
-    F = np.abs(np.asarray(force, dtype=float))
-    ratio = float(F[-1] / F.max()) if F.max() > 0 else 1.0
-    d_cri = 0.8 if d_cri is None else d_cri
-    band = bool(band_connects(snapshot, source, target, "damage", SEPARATION_DAMAGE * d_cri))
-    return {"separated": bool(ratio < SEPARATION_FORCE and band),
-            "crack_band_connected": band}
-
-
-def _write_curve(path: Path, arrays: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    keys = list(arrays)
-    if len(arrays["u"]):
-        data = np.column_stack([arrays[k] for k in keys])
-    else:
-        data = np.zeros((0, len(keys)))
-    np.savetxt(path, data, delimiter=",", header=",".join(keys), comments="", fmt="%.10g")
 
 
 #: keys of CaseResult.summary() that are not case metadata
