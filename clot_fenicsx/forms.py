@@ -36,6 +36,7 @@ import ufl
 from dolfinx import fem
 
 from . import compat
+from .boundary import check_group
 from .kinematics import deformation_gradient, in_plane
 
 
@@ -90,7 +91,8 @@ class CoupledForms:
         for tr in tractions:
             scale = fem.Constant(mesh, 1.0)
             t0 = ufl.as_vector([float(c) for c in tr.vector[:gdim]])
-            R_u -= scale * ufl.dot(t0, v) * ds(groups[tr.group])
+            # an unknown group is a BoundaryConditionError listing the groups that exist
+            R_u -= scale * ufl.dot(t0, v) * ds(check_group(tr.group, groups or {}))
             self.traction_constants.append((tr, scale))
         if body_force is not None:
             rho0 = model.n_0S * model_params_rho(model, "rho_SR") + (1 - model.n_0S) * (
