@@ -14,7 +14,9 @@ the wall time and its breakdown, SNES iterations per step and per staggered pass
 of the time per Newton iteration to the baseline's, memory per DOF. From a serial run also:
 cold and warm compile in fresh processes, and the largest mesh on 2 ranks (speed-up).
 Writes ``DIR/bench.json`` and ``DIR/bench.png`` (see :mod:`clot_fenicsx.bench`,
-``docs/performance.md``).
+``docs/performance.md``). Bad options (``--cells 0``, an output folder that cannot be
+written, an unknown solver) are reported in one line with exit code 2 before anything runs;
+an existing output folder is reused.
 """
 
 import argparse
@@ -23,6 +25,7 @@ import sys
 from collections.abc import Sequence
 
 from clot_fenicsx.commands import add_command, standalone_parser
+from clot_fenicsx.commands.common import InputError, report_input_error
 
 __all__ = ["add_arguments", "build_parser", "main", "register", "run"]
 
@@ -36,24 +39,41 @@ examples:
   clot-fenicsx bench --cells 71 --steps 6 --repeat 3 --no-parallel --no-compile-check"""
 
 
+def _int_at_least(minimum: int):
+    """argparse type: an integer >= ``minimum``."""
+    def convert(text: str) -> int:
+        try:
+            value = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be an integer >= {minimum}, not {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, not {value}")
+        return value
+
+    return convert
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    positive, non_negative = _int_at_least(1), _int_at_least(0)
     parser.add_argument("--quick", action="store_true",
                         help="small meshes (~2.7k-10.6k DOFs), 3 steps: a few minutes")
     parser.add_argument("--out", default="out/bench", metavar="DIR",
-                        help="output directory of bench.json, bench.png (default out/bench)")
-    parser.add_argument("--cells", type=int, nargs="+", default=None, metavar="N",
+                        help="output directory of bench.json, bench.png (default out/bench; an "
+                             "existing one is reused)")
+    parser.add_argument("--cells", type=positive, nargs="+", default=None, metavar="N",
                         help="cells per side of the half strip, one per mesh size "
                              "(default 50 71 100 142; --quick 16 23 32)")
-    parser.add_argument("--steps", type=int, default=None,
+    parser.add_argument("--steps", type=positive, default=None,
                         help="load steps per case (default 4; --quick 3)")
     parser.add_argument("--solvers", nargs="+", default=None, metavar="NAME",
                         help="other linear solvers for the full model, named configurations "
                              "of solver.LINEAR_SOLVERS (default fieldsplit_gamg mumps_ooc)")
-    parser.add_argument("--solver-steps", type=int, default=None,
+    parser.add_argument("--solver-steps", type=non_negative, default=None,
                         help="steps of the --solvers cases (default 2; 0: skip them)")
-    parser.add_argument("--repeat", type=int, default=None,
+    parser.add_argument("--repeat", type=positive, default=None,
                         help="run every case this many times, report medians (default 1)")
-    parser.add_argument("--output-every", type=int, default=None,
+    parser.add_argument("--output-every", type=non_negative, default=None,
                         help="write fields every N steps (default 2; 0: never)")
     parser.add_argument("--no-parallel", action="store_true",
                         help="do not re-run the largest mesh under mpirun -n 2")
@@ -107,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
 
     from mpi4py import MPI
 
+    from clot_fenicsx.commands.demo import prepare_out_dir
     from clot_fenicsx.solver import LINEAR_SOLVERS
 
     opts = options_from_args(args)
@@ -117,6 +138,10 @@ def run(args: argparse.Namespace) -> int:
             print(f"clot-fenicsx bench: error: --solvers {unknown}; allowed: "
                   f"{sorted(LINEAR_SOLVERS)}", file=sys.stderr)
         return 2
+    try:
+        prepare_out_dir(args.out, comm)
+    except InputError as err:
+        return report_input_error("bench", err, comm)
     if comm.rank == 0:
         print(f"clot-fenicsx bench on {comm.size} rank(s): cells {list(opts.cells)}, "
               f"{opts.steps} steps ({', '.join(opts.solvers)}: {opts.solver_steps}), "

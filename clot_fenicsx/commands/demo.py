@@ -3,6 +3,10 @@
 Each demo writes curves (CSV), fields (XDMF), figures (PNG), ``summary.json`` and
 ``report.md`` into its output folder (default ``results/NAME``); see
 :mod:`clot_fenicsx.studies`. Runs serially or under ``mpirun -n N`` (rank 0 writes).
+
+The output folder is checked before anything runs: one that cannot be created or written is
+bad input (exit code 2). An existing folder is reused: files of the same names are replaced,
+others are left as they are.
 """
 
 from __future__ import annotations
@@ -13,9 +17,10 @@ import logging
 import sys
 from pathlib import Path
 
+from clot_fenicsx.commands.common import InputError, prepare_output_dir, report_input_error
 from clot_fenicsx.studies import DEMOS
 
-__all__ = ["register", "run"]
+__all__ = ["prepare_out_dir", "register", "run"]
 
 
 def register(subparsers) -> None:
@@ -31,7 +36,8 @@ def register(subparsers) -> None:
     p.add_argument("--quick", action="store_true",
                    help="coarse meshes, larger steps, shorter load range (CI; ~1-3 min)")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="output folder (default: results/NAME)")
+                   help="output folder (default: results/NAME); an existing folder is reused: "
+                   "files of the same names are replaced, others are kept")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--paper-law", action="store_true",
                    help="the paper's rate-independent damage law, without the numerical "
@@ -87,6 +93,10 @@ def run(args) -> int:
             return 2
         options["combine"] = args.combine
     try:
+        prepare_out_dir(out, comm)
+    except InputError as err:
+        return report_input_error("demo", err, comm)
+    try:
         summary = run_demo(args.name, quick=args.quick, out=out, comm=comm,
                            plots=not args.no_plots, regularise=not args.paper_law, **options)
     except (ValueError, FileNotFoundError) as err:
@@ -105,3 +115,18 @@ def run(args) -> int:
                                                "critical_displacement_mm", "wall_time_s")}
             print(f"  {name}: {json.dumps(line)}", flush=True)
     return 0
+
+
+def prepare_out_dir(out, comm) -> None:
+    """Check and make the output folder ``out`` on rank 0 before anything runs; an existing
+    folder is reused (overwrite semantics). Raises :class:`InputError` on every rank alike.
+    Also used by ``clot-fenicsx bench``."""
+    error = None
+    if comm.rank == 0:
+        try:
+            prepare_output_dir(out, overwrite=True, what="--out")
+        except InputError as err:
+            error = str(err)
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise InputError(error)
