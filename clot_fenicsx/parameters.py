@@ -441,11 +441,20 @@ class ClotParameters:
     def from_toml_string(
         cls, text: str, *, base: "ClotParameters | None" = None
     ) -> "ClotParameters":
-        """Parse a flat TOML table (optionally with ``preset = "low"``), see :meth:`from_dict`."""
+        """Parse a flat TOML table (optionally with ``preset = "low"``), see :meth:`from_dict`.
+
+        A text without any key (empty, or comments only) is an error, not the base set: a
+        parameter file says what it sets."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise ParameterError(f"invalid TOML: {exc}") from exc
+        if not data:
+            names = " | ".join(f'"{n}"' for n in PRESET_NAMES)
+            raise ParameterError(
+                f"no parameters (the file has no key); expected {PRESET_KEY} = {names} and/or "
+                "parameter keys NAME = VALUE (e.g. b_S = 2.5); 'clot-fenicsx params --out FILE' "
+                "writes a complete file")
         nested = [k for k, v in data.items() if isinstance(v, dict)]
         if nested:
             raise ParameterError(
