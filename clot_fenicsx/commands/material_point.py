@@ -5,12 +5,14 @@
     clot-fenicsx material-point [--preset {low,middle,high}] [--from FILE.toml]
                                 [--case {undrained,drained}] --stretch-rate R --stretch-max L
                                 [--steps N] [--out FILE.csv] [--plot FILE.png]
-                                [--set NAME=VALUE ...]
+                                [--overwrite] [--set NAME=VALUE ...]
 
 F = diag(lambda, lambda2, 1) with dlambda/dt = R (1/s) from rest to lambda = L, evaluated with
 the finite-element code's own UFL expressions (:mod:`clot_fenicsx.material_point`). The CSV
 has the columns ``t,lam,lam2,J,T11,P11,lambda_fm,d,Y_eqv`` (s, -, MPa). The peak of T11 is
-printed. Invalid parameters or options give a message and exit code 2.
+printed. Invalid parameters or options give a message and exit code 2; so do an ``--out`` or
+``--plot`` file that exists (without ``--overwrite``) or cannot be written, checked before
+anything is computed.
 """
 
 from __future__ import annotations
@@ -20,9 +22,10 @@ import sys
 import time
 
 from clot_fenicsx.commands import add_command
+from clot_fenicsx.commands.common import InputError, report_input_error
 from clot_fenicsx.parameters import DEFAULT_PRESET, PRESET_NAMES, ParameterError
 
-__all__ = ["add_arguments", "register", "run"]
+__all__ = ["add_arguments", "check_outputs", "register", "run"]
 
 NAME = "material-point"
 HELP = "homogeneous plane-strain tension or compression at one material point (CSV, plot)"
@@ -91,9 +94,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "--steps", type=_positive_int, default=None, metavar="N",
         help=f"number of time steps (default: stretch increment {DEFAULT_STRETCH_INCREMENT} "
              f"per step)")
-    parser.add_argument("--out", metavar="FILE.csv", default=None, help="write the CSV here")
+    parser.add_argument("--out", metavar="FILE.csv", default=None,
+                        help="write the CSV here (refused if it exists, unless --overwrite)")
     parser.add_argument("--plot", metavar="FILE.png", default=None,
-                        help="plot T11, lambda_fm and d against lambda")
+                        help="plot T11, lambda_fm and d against lambda (refused if the file "
+                             "exists, unless --overwrite)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace existing --out and --plot files")
     parser.add_argument(
         "--set", dest="set", metavar="NAME=VALUE", action="extend", nargs="+", default=None,
         help="override parameters, e.g. --set b_S=2.5 swelling=current")
@@ -125,7 +132,12 @@ def run(args: argparse.Namespace) -> int:
         write_csv,
     )
 
-    rank0 = MPI.COMM_WORLD.rank == 0
+    comm = MPI.COMM_WORLD
+    try:
+        check_outputs(args, comm)
+    except InputError as err:
+        return report_input_error(NAME, err, comm)
+    rank0 = comm.rank == 0
     steps = args.steps or default_steps(args.stretch_max)
     t0 = time.perf_counter()
     try:
@@ -159,3 +171,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"{prog}: error: cannot write output: {exc}", file=sys.stderr)
         return EXIT_FAILED
     return 0
+
+
+def check_outputs(args: argparse.Namespace, comm) -> None:
+    """Before anything is computed: the ``--out`` and ``--plot`` files can be written and do
+    not exist (unless ``--overwrite``). Checked on rank 0 (which writes them); raises
+    :class:`InputError` on every rank alike."""
+    from clot_fenicsx.commands.params import check_output_file
+
+    error = None
+    if comm.rank == 0:
+        try:
+            for option, path in (("--out", args.out), ("--plot", args.plot)):
+                if path:
+                    check_output_file(path, overwrite=args.overwrite, what=option)
+        except InputError as err:
+            error = str(err)
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise InputError(error)

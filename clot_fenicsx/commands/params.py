@@ -3,22 +3,27 @@
 ::
 
     clot-fenicsx params [--preset {low,middle,high}] [--from FILE.toml]
-                        [--set NAME=VALUE ...] [--out FILE.toml]
+                        [--set NAME=VALUE ...] [--out FILE.toml [--overwrite]]
 
 The base set is the preset given (default ``middle``) or the ``preset = "..."`` key of the
 ``--from`` file; the file's values are applied on top, then the ``--set`` overrides (parsed
 to each parameter's type; booleans accept true/false/1/0). The resulting table is printed;
-``--out`` writes it as a flat TOML file that ``--from`` reads back.
+``--out`` writes it as a flat TOML file that ``--from`` reads back; an existing file is
+replaced only with ``--overwrite``.
 
-An invalid parameter prints the :class:`~clot_fenicsx.parameters.ParameterError` message
-and returns exit code 2 (no traceback).
+An invalid parameter (or parameter file, e.g. an empty one) prints the
+:class:`~clot_fenicsx.parameters.ParameterError` message and returns exit code 2 (no
+traceback); so does an ``--out`` that exists (without ``--overwrite``) or cannot be written,
+checked before anything is printed.
 """
 
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from clot_fenicsx.commands import add_command, standalone_parser
+from clot_fenicsx.commands.common import InputError, prepare_output_file, report_input_error
 from clot_fenicsx.parameters import (
     DEFAULT_PRESET,
     PRESET_NAMES,
@@ -28,13 +33,15 @@ from clot_fenicsx.parameters import (
     preset,
 )
 
-__all__ = ["add_arguments", "build_parser", "load_parameters", "main", "register", "run"]
+__all__ = ["add_arguments", "build_parser", "check_output_file", "load_parameters", "main",
+           "register", "run"]
 
 NAME = "params"
 HELP = "show, check and write a model parameter set (units mm, MPa, s)"
 EPILOG = """\
 order: base preset (--preset, or the file's preset key, else middle) -> --from file
-values -> --set overrides. Invalid values are reported with exit code 2.
+values -> --set overrides. Invalid values, an empty --from file and an existing --out
+(without --overwrite) are reported with exit code 2.
 examples:
   clot-fenicsx params --preset low
   clot-fenicsx params --set b_S=2.5 cd0_over_beta=0.02 --out plate.toml
@@ -60,7 +67,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         help="override parameters, e.g. --set n_fib=0.15 swelling=current (repeatable)")
     parser.add_argument(
         "--out", metavar="FILE.toml", default=None,
-        help="write the resulting parameter set to this TOML file")
+        help="write the resulting parameter set to this TOML file (refused if it exists, "
+             "unless --overwrite)")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace an existing --out file")
     parser.set_defaults(func=run)
     return parser
 
@@ -92,6 +102,18 @@ def load_parameters(args: argparse.Namespace) -> ClotParameters:
     return params.with_overrides(overrides)
 
 
+def check_output_file(path, *, overwrite: bool, what: str = "--out") -> Path:
+    """Before anything is computed or printed: ``path`` can be written as a file, in a folder
+    that exists, and is not an existing file unless ``overwrite``. Nothing is created.
+    Raises :class:`~clot_fenicsx.commands.common.InputError` naming ``what`` and the path."""
+    path = prepare_output_file(path, overwrite=overwrite, what=what)
+    folder = path.parent
+    if not folder.is_dir():
+        raise InputError(f"{what} {path}: the folder {folder} does not exist; create it first "
+                         "or choose another path")
+    return path
+
+
 def _describe_origin(args: argparse.Namespace) -> str:
     parts = [f"preset {getattr(args, 'preset', None) or DEFAULT_PRESET!r}"]
     if getattr(args, "from_file", None):
@@ -110,9 +132,14 @@ def run(args: argparse.Namespace) -> int:
     except ParameterError as exc:
         print(f"clot-fenicsx params: error: {exc}", file=sys.stderr)
         return EXIT_INVALID
+    out = getattr(args, "out", None)
+    if out:
+        try:
+            check_output_file(out, overwrite=getattr(args, "overwrite", False))
+        except InputError as err:
+            return report_input_error(NAME, err)
     print(f"# clot-fenicsx parameters ({_describe_origin(args)}); units mm, MPa, s")
     print(params.format_table())
-    out = getattr(args, "out", None)
     if out:
         try:
             params.to_toml(out)
