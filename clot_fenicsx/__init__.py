@@ -7,6 +7,8 @@ Importing the package is cheap on purpose: it does not import dolfinx, petsc4py 
 Modules that need them (``clot_fenicsx.compat`` and what builds on it) import them themselves.
 """
 
+#: The one definition of the version: pyproject.toml reads it (``[tool.setuptools.dynamic]``),
+#: ``clot-fenicsx --version`` prints it; CITATION.cff repeats it (tests/test_cli_inputs.py).
 __version__ = "0.1.0"
 
 __all__ = ["__version__"]
