@@ -6,7 +6,12 @@ tag mapping, the geometry dataclass used, thickness 6.5 mm):
 
 * :mod:`meshes.plate_hole`: quarter of a square plate with a central hole (Fig. 9);
 * :mod:`meshes.single_edge_crack`: single-edge cracked specimen with two pin holes (Fig. 13);
-* :mod:`meshes.double_edge_crack`: double-edge cracked specimen for mixed mode (Fig. 23).
+* :mod:`meshes.double_edge_crack`: double-edge cracked specimen for mixed mode (Fig. 23);
+* :mod:`meshes.notched_strip`: upper half of an edge-notched strip (demos/notched_strip.py; a
+  structured dolfinx mesh, no gmsh).
+
+:func:`read_msh` (:mod:`meshes.from_file`) makes a :class:`Specimen` of any gmsh ``.msh`` file
+with named physical groups.
 
 gmsh runs on rank 0 only; units are mm. Each module has ``RESOLUTIONS`` (named
 :class:`MeshSizes`, including a coarse "quick" one for CI). :func:`build` picks a builder and
@@ -21,8 +26,9 @@ The dimensions and where they come from are in meshes/README.md.
 
 from __future__ import annotations
 
-from meshes import double_edge_crack, plate_hole, single_edge_crack
+from meshes import double_edge_crack, notched_strip, plate_hole, single_edge_crack
 from meshes.common import THICKNESS, MeshSizes, RefinementBox, Specimen, SpecimenError
+from meshes.from_file import read_msh
 
 __all__ = [
     "BUILDERS",
@@ -33,12 +39,15 @@ __all__ = [
     "SpecimenError",
     "build",
     "double_edge_crack",
+    "notched_strip",
     "plate_hole",
+    "read_msh",
     "resolutions",
     "single_edge_crack",
 ]
 
-_MODULES = {m.NAME: m for m in (plate_hole, single_edge_crack, double_edge_crack)}
+_MODULES = {m.NAME: m for m in (plate_hole, single_edge_crack, double_edge_crack,
+                                 notched_strip)}
 
 #: Specimen name -> builder function.
 BUILDERS = {name: module.build for name, module in _MODULES.items()}
