@@ -160,6 +160,23 @@ class Checkpointer:
             raise KeyboardInterrupt(f"second {signal.Signals(signum).name}")
         self._signal = signum
 
+    def signalled(self) -> bool:
+        """Has any rank received SIGTERM/SIGINT? Collective (an allreduce): called by the
+        simulation before every staggered pass, so that a step in progress is abandoned
+        within one solve and the last accepted state is checkpointed at once."""
+        from mpi4py import MPI
+
+        return bool(self.comm.allreduce(self._signal, op=MPI.MAX))
+
+    def interrupted(self, step: int, payload) -> None:
+        """The run was interrupted by a signal: write the checkpoint of the last accepted
+        state ``payload()`` and raise :class:`Interrupted`. Collective."""
+        from mpi4py import MPI
+
+        signum = self.comm.allreduce(self._signal, op=MPI.MAX) or signal.SIGTERM
+        self.write(step, payload())
+        raise Interrupted(signum, self.directory / NAME)
+
     # ------------------------------------------------------------------ writing
     def after_step(self, step: int, payload) -> None:
         """Called after every accepted step with ``payload()`` giving this rank's state:

@@ -58,7 +58,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     if func is None:  # no command given
         parser.print_help(sys.stderr)
         return 2
-    return int(func(args) or 0)
+    try:
+        return int(func(args) or 0)
+    except Exception:
+        _abort_other_ranks()
+        raise
+
+
+def _abort_other_ranks() -> None:
+    """An uncaught exception under ``mpirun -n N`` (N > 1): print it with the rank and abort
+    every rank, instead of leaving the others waiting in a collective call forever."""
+    mpi = sys.modules.get("mpi4py.MPI")
+    if mpi is None or not mpi.Is_initialized() or mpi.Is_finalized():
+        return
+    comm = mpi.COMM_WORLD
+    if comm.size > 1:
+        import traceback
+
+        print(f"[rank {comm.rank}] {PROG}: uncaught exception, aborting all {comm.size} ranks:"
+              f"\n{traceback.format_exc()}", file=sys.stderr, flush=True)
+        comm.Abort(1)
 
 
 if __name__ == "__main__":  # pragma: no cover

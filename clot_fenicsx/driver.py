@@ -257,7 +257,11 @@ class CaseRun:
         try:
             if self.checkpointer is not None:
                 with self.checkpointer:
+                    if self.policy.on_signal:
+                        sim.interrupt = self.checkpointer.signalled
                     sim.run(stop=self.after_step)
+                    if sim.status == "interrupted":  # a signal during a step
+                        self.checkpointer.interrupted(sim.step, lambda: self.state_dict(sim))
             else:
                 sim.run(stop=self.after_step)
             status = sim.status

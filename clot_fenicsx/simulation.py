@@ -48,6 +48,12 @@ class SimulationError(RuntimeError):
     pass
 
 
+class StepInterrupted(Exception):
+    """``Simulation.interrupt()`` became true during a step (e.g. a signal): the step is
+    abandoned, the last accepted state restored, and ``run`` returns with status
+    "interrupted"."""
+
+
 #: how often one step is repeated with a smaller dt because its damage increment exceeded
 #: ``TimeStepping.damage_increment`` (each time dt shrinks to 0.25-0.8 of its value)
 MAX_DAMAGE_REPEATS = 8
@@ -259,6 +265,9 @@ class Simulation:
         self.segment = 0
         self.cutbacks = 0  # time-step cut-backs of this process's run (not checkpointed)
         self.status = "not started"
+        #: callable, collective, true when the run must stop now (checked before every
+        #: staggered pass; e.g. a signal seen by any rank); None: never
+        self.interrupt = None
         if restart is not None:
             self.load_state_dict(restart)
         else:
@@ -335,6 +344,8 @@ class Simulation:
         forcing = pb.stagger_forcing if pb.return_map is not None else None
         tight = None
         for passes in range(1, pb.max_stagger + 1):
+            if self.interrupt is not None and self.interrupt():
+                raise StepInterrupted(f"step interrupted in pass {passes}")
             if forcing is None:
                 res = pb.solver.solve()
             else:
@@ -493,6 +504,10 @@ class Simulation:
                             dt_try = new
                             continue
                         break
+                    except StepInterrupted:
+                        self._restore()
+                        self.status = "interrupted"
+                        return self.records
                     except (SolverError, ReturnMapError) as err:
                         cut += 1
                         if cut > st.max_cutbacks or dt_try / 2 < dt_min * (1 - 1e-12):
@@ -551,4 +566,5 @@ class Simulation:
         return {k: np.array([getattr(r, k) for r in self.records]) for k in keys}
 
 
-__all__ = ["CoupledProblem", "Simulation", "TimeStepping", "OutputOptions", "SimulationError"]
+__all__ = ["CoupledProblem", "Simulation", "TimeStepping", "OutputOptions", "SimulationError",
+           "StepInterrupted"]

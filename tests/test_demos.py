@@ -236,9 +236,8 @@ def test_claims_store_python_booleans(mpi_tmp_path):
 def _finished_rate_run(folder, rates_and_peaks, quick=True):
     """A synthetic finished sent-rates folder: one case per (rate, text, u_c, F_max), curves
     rising linearly to F_max at u_c and then falling 3 %, a peak snapshot on two triangles."""
-    from clot_fenicsx.postprocess import FieldSnapshot
     from clot_fenicsx.cases import CaseResult, write_curve
-    from clot_fenicsx.postprocess import peak
+    from clot_fenicsx.postprocess import FieldSnapshot, peak
     from clot_fenicsx.studies.common import Study
 
     study = Study("sent-rates", "synthetic", folder, quick=quick)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from clot_fenicsx.studies import plate_hole
 from clot_fenicsx.driver import run_case
+from clot_fenicsx.studies import plate_hole
 
 WORLD = MPI.COMM_WORLD
 

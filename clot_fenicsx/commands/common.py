@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_OK", "InputError", "prepare_output_dir",
@@ -40,9 +41,13 @@ def _writable_parent(path: Path, what: str) -> None:
         parent = parent.parent
     if not parent.is_dir():
         raise InputError(f"{what} {path}: {parent} exists and is not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"{what} {path} cannot be written ({parent} is not writable); "
-                         "choose a folder you can write to")
+    # try it: os.access says yes to root almost everywhere (e.g. /proc)
+    try:
+        probe = tempfile.mkdtemp(prefix=".clot-fenicsx-probe-", dir=parent)
+        os.rmdir(probe)
+    except OSError as err:
+        raise InputError(f"{what} {path} cannot be written ({parent}: "
+                         f"{err.strerror or err}); choose a folder you can write to") from None
 
 
 def prepare_output_dir(path, *, overwrite: bool = False, resume: bool = False,

@@ -114,7 +114,12 @@ def run(args) -> int:
             line = {k: case.get(k) for k in ("status", "peak_force_N",
                                                "critical_displacement_mm", "wall_time_s")}
             print(f"  {name}: {json.dumps(line)}", flush=True)
-    return 0
+    failed = [n for n, c in summary["cases"].items() if c.get("status") == "solver failed"]
+    if failed and comm.rank == 0:
+        print(f"clot-fenicsx demo: case(s) {', '.join(failed)} ended with a solver failure "
+              "(their curves stop at the last accepted step; see report.md)", file=sys.stderr,
+              flush=True)
+    return 1 if failed else 0
 
 
 def prepare_out_dir(out, comm) -> None:
