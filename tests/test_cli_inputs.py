@@ -76,7 +76,7 @@ def unwritable_dirs(base: Path) -> list[tuple[str, str]]:
     blocker = shared_file(base / "a-file")
     cases = [(str(blocker / "sub"), "is not a folder")]
     if Path("/proc/self").is_dir():  # Linux: nothing can be created in /proc, even by root
-        cases.append(("/proc/clot-fenicsx-out", "cannot be created"))
+        cases.append(("/proc/clot-fenicsx-out", "cannot be written"))
     return cases
 
 

@@ -321,3 +321,81 @@ def test_progress_lines_are_rate_limited_and_complete(caplog):
                  "F 0.5 N", "d_max 0.250"):
         assert text in line, line
     assert "\r" not in caplog.text
+
+
+# --------------------------------------------------------------------------- docs, mesh files
+
+def test_docs_show_every_key_and_every_example():
+    from clot_fenicsx.casefile.schema import BC_TYPES, SECTIONS
+
+    doc = (ROOT / "docs" / "run.md").read_text()
+    for name in EXAMPLES:
+        assert example_text(name) in doc, f"docs/run.md lacks the current {name} example"
+    keys = {k for section in SECTIONS.values() for k in section}
+    keys |= {k for kind in BC_TYPES.values() for k in kind} | set(BC_TYPES)
+    missing = sorted(k for k in keys if f"`{k}`" not in doc and f"`{k} =" not in doc
+                     and f".{k}]`" not in doc)
+    assert not missing, f"docs/run.md does not document {missing}"
+
+
+def test_case_with_a_gmsh_file(mpi_tmp_path):
+    """[mesh] file: a gmsh rectangle with named boundary groups, held at the bottom and
+    pulled at the top: the force grows with the displacement."""
+    msh = mpi_tmp_path / "block.msh"
+    if WORLD.rank == 0:
+        import gmsh
+
+        gmsh.initialize(readConfigFiles=False)
+        try:
+            gmsh.option.setNumber("General.Terminal", 0)
+            gmsh.model.add("block")
+            geo = gmsh.model.geo
+            p = [geo.addPoint(x, y, 0, 1.0) for x, y in ((0, 0), (4, 0), (4, 4), (0, 4))]
+            lines = [geo.addLine(p[i], p[(i + 1) % 4]) for i in range(4)]
+            geo.addPlaneSurface([geo.addCurveLoop(lines)])
+            geo.synchronize()
+            for name, line in zip(("bottom", "right", "top", "left"), lines):
+                gmsh.model.setPhysicalName(1, gmsh.model.addPhysicalGroup(1, [line]), name)
+            gmsh.model.setPhysicalName(2, gmsh.model.addPhysicalGroup(2, [1]), "block")
+            gmsh.model.mesh.generate(2)
+            gmsh.write(str(msh))
+        finally:
+            gmsh.finalize()
+    text = """
+[mesh]
+file = "block.msh"
+[[bc]]
+type = "displacement"
+group = "bottom"
+component = 1
+[[bc]]
+type = "displacement"
+group = ["bottom", "top"]
+component = 0
+[[bc]]
+type = "displacement"
+group = "top"
+component = 1
+rate = 0.1
+[[bc]]
+type = "drained"
+group = ["left", "right"]
+[time]
+t_end = 2.0
+dt = 1.0
+[output]
+every = 0
+checkpoint_every = 0
+checkpoint_minutes = 0
+"""
+    path = _case_file(mpi_tmp_path, text, "block.toml")
+    assert main(["check", str(path)]) == 0
+    bad = _case_file(mpi_tmp_path, text.replace('group = "top"', 'group = "lid"'), "b2.toml")
+    assert main(["check", str(bad)]) == 2
+    out = mpi_tmp_path / "block"
+    assert main(["run", str(path), "--out", str(out), "-q"]) == 0
+    if WORLD.rank == 0:
+        hist, _ = read_history(out / "history.csv")
+        np.testing.assert_allclose(hist["displacement"], [0.1, 0.2])
+        assert 0 < hist["force"][0] < hist["force"][1]
+        assert not (out / "checkpoint").exists()
