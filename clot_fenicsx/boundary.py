@@ -105,7 +105,8 @@ class Traction:
 
 def tag_boundary(mesh, where: dict):
     """Facet tags and groups of the boundary facets selected by ``where`` (name ->
-    ``predicate(x) -> bool array`` on facet midpoints' coordinates, as for
+    ``predicate(x) -> bool array`` on vertex coordinates: a facet is selected when all its
+    vertices satisfy it, as for
     ``dolfinx.mesh.locate_entities_boundary``); tags 1, 2, ... in the order of ``where``.
     A facet selected by several predicates (a corner) keeps the first one. Returns
     ``(facet_tags, groups)`` with ``groups`` mapping each name to its tag."""

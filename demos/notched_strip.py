@@ -73,10 +73,11 @@ def say(*lines):
 # %%
 W, H, NOTCH = 10.0, 10.0, 2.0  # mm
 msh = compat.rectangle(comm, (0.0, 0.0), (W, H), args.cells, args.cells)
-# name -> which boundary facets (midpoint coordinates x); a corner keeps the first name
+# name -> which boundary facets: a facet is selected when both its vertices (coordinates x)
+# satisfy the predicate; a facet selected twice (at a corner, at the notch tip) keeps the first
 facet_tags, groups = tag_boundary(msh, {
     "ligament": lambda x: np.isclose(x[1], 0.0) & (x[0] >= NOTCH - 1e-9),
-    "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] < NOTCH - 1e-9),
+    "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] <= NOTCH + 1e-9),
     "top": lambda x: np.isclose(x[1], H),
     "left": lambda x: np.isclose(x[0], 0.0),
     "right": lambda x: np.isclose(x[0], W),

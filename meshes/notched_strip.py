@@ -105,11 +105,13 @@ RESOLUTIONS: dict[str, MeshSizes] = {
 
 def predicates(dim: NotchedStripDimensions) -> dict:
     """The demo's ``tag_boundary`` predicates (name -> predicate on coordinates x (3, N)),
-    in tag order; a facet is taken when both its vertices satisfy one."""
+    in tag order; a facet is taken when both its vertices satisfy one (the first one: the
+    facet beyond the tip, with a vertex at x = a, is ligament)."""
     W, H, a = dim.width, dim.height, dim.notch_length
     return {
         "ligament": lambda x: np.isclose(x[1], 0.0) & (x[0] >= a - _TOL),
-        "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] < a - _TOL),
+        # <= a: the facet that ends at the notch tip is a notch face (drained) too
+        "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] <= a + _TOL),
         "top": lambda x: np.isclose(x[1], H),
         "left": lambda x: np.isclose(x[0], 0.0),
         "right": lambda x: np.isclose(x[0], W),

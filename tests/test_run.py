@@ -85,7 +85,7 @@ def test_strip_case_file_equals_python_api(mpi_tmp_path):
     msh = compat.rectangle(WORLD, (0.0, 0.0), (10.0, 10.0), 20, 20)
     tags, groups = tag_boundary(msh, {
         "ligament": lambda x: np.isclose(x[1], 0.0) & (x[0] >= 2.0 - 1e-9),
-        "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] < 2.0 - 1e-9),
+        "notch": lambda x: np.isclose(x[1], 0.0) & (x[0] <= 2.0 + 1e-9),
         "top": lambda x: np.isclose(x[1], 10.0),
         "left": lambda x: np.isclose(x[0], 0.0),
         "right": lambda x: np.isclose(x[0], 10.0)})

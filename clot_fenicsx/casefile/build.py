@@ -20,7 +20,7 @@ __all__ = ["build_case", "case_hash", "check_groups", "known_groups", "model_par
            "time_stepping_of"]
 
 #: output keys that may change between a run and its resumption
-RESUMABLE_KEYS = ("progress_interval", "checkpoint_every", "checkpoint_minutes")
+RESUMABLE_KEYS = ("folder", "progress_interval", "checkpoint_every", "checkpoint_minutes")
 
 
 def case_hash(case: dict) -> str:
@@ -251,10 +251,12 @@ def _near_group(specimen, name: str):
     mesh.topology.create_connectivity(fdim, 0)
     conn = mesh.topology.connectivity(fdim, 0)
     verts = np.unique(np.concatenate([conn.links(f) for f in facets])) if len(facets) else []
-    from dolfinx import mesh as dmesh
+    from .. import compat
 
-    nodes = dmesh.entities_to_geometry(mesh, 0, np.asarray(verts, dtype=np.int32), False)
-    x = mesh.geometry.x[np.asarray(nodes).ravel(), :2] if len(verts) else np.zeros((0, 2))
+    x = np.zeros((0, 2))
+    if len(verts):
+        nodes = compat.entities_to_geometry(mesh, 0, np.asarray(verts, dtype=np.int32))
+        x = mesh.geometry.x[np.asarray(nodes).ravel(), :2]
     allx = np.concatenate(mesh.comm.allgather(x))
     if not len(allx):
         raise CaseFileError(f"[stop] separation: group {name!r} has no entities")

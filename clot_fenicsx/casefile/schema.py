@@ -109,6 +109,7 @@ SECTIONS: dict[str, dict[str, Key]] = {
         "petsc": Key("table", {}, None, "further PETSc options of the SNES, name = value"),
     },
     "output": {
+        "folder": Key("str", None, None, "output folder (default results/<name>; --out wins)"),
         "every": Key("int", 5, non_negative, "fields.xdmf every N accepted steps (0: never)"),
         "fields": Key("strs", None, None, "derived fields of fields.xdmf (default: all)"),
         "snapshots": Key("floats", [], None, "mm, load levels at which fields are gathered"),

@@ -63,6 +63,11 @@ def run(args) -> int:
     level = logging.INFO if comm.rank == 0 else logging.ERROR
     logging.basicConfig(level=logging.WARNING, format="[%(name)s] %(message)s", force=True)
     logging.getLogger("clot_fenicsx.studies").setLevel(level)
+    logging.getLogger("clot_fenicsx.progress").setLevel(level)
+    from clot_fenicsx.studies.common import Study
+
+    # a progress line of the running case every 10 s (every step with -v), on rank 0
+    Study.progress = {"interval": 10.0, "every_step": bool(args.verbose)}
     sim_level = logging.INFO if args.verbose else logging.ERROR
     logging.getLogger("clot_fenicsx.simulation").setLevel(sim_level if comm.rank == 0
                                                           else logging.ERROR)

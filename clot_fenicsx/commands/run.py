@@ -40,7 +40,8 @@ def register(subparsers) -> None:
         formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     p.add_argument("case", metavar="CASE.toml", help="the case file")
     p.add_argument("--out", metavar="DIR", default=None,
-                   help="output folder (default: results/<name of the case>)")
+                   help="output folder (default: [output] folder of the case file, else "
+                   "results/<name of the case>)")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="override a key of the case file, e.g. --set time.t_end=2 "
                    "--set model.parameters.tau_d=0.05 --set bc.3.rate=1 (repeatable)")
@@ -109,7 +110,7 @@ def prepare(args, comm):
     check_mesh(case)
     check_groups(case, known_groups(case, comm))
     built = build_case(case)  # parameters and time stepping validated here
-    out = Path(args.out or f"results/{case['name']}")
+    out = Path(args.out or case["output"]["folder"] or f"results/{case['name']}")
     if args.resume and args.overwrite:
         raise InputError("--resume and --overwrite exclude each other: --resume continues "
                          "the run in --out, --overwrite starts it afresh")

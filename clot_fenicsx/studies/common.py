@@ -192,6 +192,9 @@ class Study:
         self.sections: list[tuple[str, str]] = []
         self.numbers: dict = {}
         self.sources: list[dict] = []  # runs a combined study was assembled from
+        from ..metadata import run_metadata
+
+        self.metadata = run_metadata(self.comm)
         if self.comm.rank == 0:
             for sub in ("curves", "figures", "snapshots", "cases"):
                 (self.out / sub).mkdir(parents=True, exist_ok=True)
@@ -201,8 +204,15 @@ class Study:
     def rank0(self) -> bool:
         return self.comm.rank == 0
 
+    #: progress lines of every case (``clot_fenicsx.progress``; None: none): the demo
+    #: command sets them, the tests leave them off
+    progress: dict | None = None
+
     def run(self, case: Case) -> CaseResult:
-        r = run_case(case, self.out, self.comm, prefix=f"{_sanitize(self.name)}_")
+        header = dict(self.metadata, demo=self.name, case=case.name,
+                      parameters=json.dumps(case.params.to_dict()))
+        r = run_case(case, self.out, self.comm, prefix=f"{_sanitize(self.name)}_",
+                     metadata=header, progress=self.progress)
         self.results.append(r)
         return r
 
@@ -265,6 +275,7 @@ class Study:
             "cpu_time_s": round(cpu + sum(x["cpu_time_s"] for x in self.sources), 1),
             "cases": {r.name: r.summary() for r in self.results},
             "results": self.numbers,
+            "metadata": self.metadata,
             "claims": [dataclasses.asdict(c) for c in self.claims],
         }
         if self.sources:
