@@ -78,9 +78,14 @@ def test_strip_case_file_equals_python_api(mpi_tmp_path):
 
     path = _case_file(mpi_tmp_path)
     out = mpi_tmp_path / "strip"
-    assert main(["run", str(path), "--out", str(out), "-q"]) == 0
+    log = mpi_tmp_path / "strip.log"
+    assert main(["run", str(path), "--out", str(out), "--log", str(log)]) == 0
     hist = read_history(out / "history.csv")[0] if WORLD.rank == 0 else None
     hist = WORLD.bcast(hist, root=0)
+    if WORLD.rank == 0:  # --log: the progress lines (rank 0 only) also go to the file
+        text = log.read_text()
+        assert "[strip] started at step 0" in text and "[strip] step 1 " in text
+        assert "[strip] completed after 5 steps" in text
 
     msh = compat.rectangle(WORLD, (0.0, 0.0), (10.0, 10.0), 20, 20)
     tags, groups = tag_boundary(msh, {
