@@ -34,7 +34,7 @@ The parts, each importing only from those above it:
 
 * :mod:`~clot_fenicsx.bench.options`: :class:`BenchOptions`, the presets :data:`FULL` and
   :data:`QUICK`;
-* :mod:`~clot_fenicsx.bench.problem`: the notched strip, its boundary conditions, the
+* :mod:`~clot_fenicsx.bench.strip`: the notched strip, its boundary conditions, the
   baseline model;
 * :mod:`~clot_fenicsx.bench.memory`: resident set and its peak (``/proc``), MUMPS's memory;
 * :mod:`~clot_fenicsx.bench.cases`: one case (:func:`run_case`): the recording solver,
@@ -54,11 +54,11 @@ from .cases import PARTS as PARTS
 from .cases import CaseResult, StepTiming, run_case
 from .cases import _orders as _orders
 from .options import FULL, QUICK, BenchOptions
-from .problem import baseline_model, notched_strip
-from .problem import strip_conditions as strip_conditions
 from .processes import compile_probe as compile_probe
 from .run import _json_default as _json_default
 from .run import run_bench
+from .strip import baseline_model, notched_strip
+from .strip import strip_conditions as strip_conditions
 from .summary import summary_lines
 
 __all__ = [

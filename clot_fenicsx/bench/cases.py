@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .memory import _mumps_memory_mb, _peak_mb, _reset_peak, _return_freed_memory_to_os, _rss_mb
-from .problem import _model, notched_strip, strip_conditions
+from .strip import _model, notched_strip, strip_conditions
 
 __all__ = ["PARTS", "CaseResult", "StepTiming", "run_case"]
 

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from .options import BenchOptions
-from .problem import _model, notched_strip, strip_conditions
+from .strip import _model, notched_strip, strip_conditions
 
 __all__ = ["compile_check", "compile_probe", "parallel_check"]
 
