@@ -152,7 +152,7 @@ class MaterialPoint:
         self._slope = None  # last secant slope of the drained lateral-stress equation
 
         m, cur, com = self.model, self.state.current, self.state.committed
-        s = m.material_state(self.F, self.Ybar, cur, com)
+        s = m.material_state(self.F, self.Ybar, cur, com, dt=self.dt)
         Y_fib, Y_m, Y_eqv = m.driving_forces(s)
         dW_dlam, _ = m.monomer_driving_force(s)
         I1, J, _, _, _ = m.invariants(s)

@@ -208,3 +208,22 @@ def test_plot_several_curves(point, tmp_path):
     path = tmp_path / "two.png"
     plot_uniaxial([("undrained", a), ("drained", b)], path, title="test")
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_viscous_damage_follows_its_law(point):
+    """With tau_d > 0 (the fracture regularisation) the point's damage obeys, step by step,
+    d_{n+1} = d_n + dt/(tau_d + dt) <d_inf(Y_{n+1}) - d_n>, d_inf = d_cri (1 - exp(-b <Y - 1>)),
+    and lags behind d_inf (the material point passes its time step to the law)."""
+    from clot_fenicsx.material_point import run_uniaxial
+    from clot_fenicsx.parameters import preset
+
+    p = preset("middle").replace(tau_d=2.0)
+    r = run_uniaxial(p, "undrained", 0.01, 4.0, point=point(p))
+    t, d, Y = np.asarray(r["t"]), np.asarray(r["d"]), np.asarray(r["Y_eqv"])
+    dt = np.diff(t)
+    theta = dt / (p.tau_d + dt)
+    d_inf = p.d_cri * (1.0 - np.exp(-p.b_S * np.maximum(Y[1:] - 1.0, 0.0)))
+    assert d[-1] > 0.3  # the law is exercised well into damage
+    np.testing.assert_allclose(d[1:], d[:-1] + theta * np.maximum(d_inf - d[:-1], 0.0),
+                               rtol=0, atol=1e-8)
+    assert np.all(d[1:] <= d_inf + 1e-12) and np.max(d_inf - d[1:]) > 1e-3  # it lags
