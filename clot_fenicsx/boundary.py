@@ -146,7 +146,6 @@ class DirichletSet:
         self.conditions = list(conditions)
         self.bcs = []
         self._loads = []  # (condition, Constant)
-        self.loaded_dofs = {}  # (group, component) -> local dofs in W
         for c in self.conditions:
             if isinstance(c, (Displacement, Symmetry)):
                 comp = c.component if isinstance(c, Displacement) else c.normal_component
@@ -163,7 +162,6 @@ class DirichletSet:
                 if isinstance(c, Displacement):
                     value.value = c.value(0.0)
                     self._loads.append((c, value))
-                    self.loaded_dofs[(c.group, comp)] = dofs
                 self.bcs.append(fem.dirichletbc(value, dofs, Vc))
             elif isinstance(c, Drained):
                 tag = check_group(c.group, groups)
@@ -184,6 +182,3 @@ class DirichletSet:
     def loading(self):
         """The displacement conditions that move (rate != 0 or a non-zero path)."""
         return [c for c, _ in self._loads if c.is_loading]
-
-    def tractions(self):
-        return [c for c in self.conditions if isinstance(c, Traction)]

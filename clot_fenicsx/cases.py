@@ -37,14 +37,13 @@ __all__ = [
 log = logging.getLogger("clot_fenicsx.studies")
 
 
-def fracture_regularisation() -> dict | None:
+def fracture_regularisation() -> dict:
     """The parameter overrides that let the solver continue past the force maximum
     (``clot_fenicsx.parameters.FRACTURE_REGULARISATION``: viscous damage, residual stiffness;
-    not in the paper), or None if this version of the package has none."""
+    not in the paper)."""
     from . import parameters
 
-    reg = getattr(parameters, "FRACTURE_REGULARISATION", None)
-    return dict(reg) if reg else None
+    return dict(parameters.FRACTURE_REGULARISATION)
 
 
 #: Load-point speed (mm/s) for which FRACTURE_REGULARISATION's tau_d was chosen (the notched
@@ -53,8 +52,8 @@ REGULARISATION_REFERENCE_RATE = 0.5
 
 
 def model_parameters(params, regularise: bool = True, rate: float | None = None):
-    """``params`` with :func:`fracture_regularisation` applied when ``regularise`` (and
-    available); the paper's rate-independent law otherwise.
+    """``params`` with :func:`fracture_regularisation` applied when ``regularise``; the
+    paper's rate-independent law otherwise.
 
     With ``rate`` (load-point speed, mm/s) the damage relaxation time is scaled to the same
     load-point travel per relaxation time as the reference, tau_d = tau_d,ref x 0.5 mm/s / rate

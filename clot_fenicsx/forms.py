@@ -42,15 +42,14 @@ from .kinematics import deformation_gradient, in_plane
 
 class CoupledForms:
     def __init__(self, mesh, model, state, dx, ds, tractions=(), groups=None,
-                 body_force=None, displacement_degree=2, implicit_damage=True,
-                 extra_terms=()):
+                 implicit_damage=True, extra_terms=()):
         self.mesh = mesh
         self.model = model
         self.state = state
         gdim = mesh.geometry.dim
         self.gdim = gdim
         cell = mesh.ufl_cell()
-        el_u = compat.vector_element(cell, displacement_degree)
+        el_u = compat.vector_element(cell, 2)  # Taylor-Hood with p
         el_p = compat.scalar_element(cell, 1)
         el_y = compat.scalar_element(cell, 1)
         self.W = compat.function_space(mesh, compat.mixed_element([el_u, el_p, el_y]))
@@ -94,18 +93,10 @@ class CoupledForms:
             # an unknown group is a BoundaryConditionError listing the groups that exist
             R_u -= scale * ufl.dot(t0, v) * ds(check_group(tr.group, groups or {}))
             self.traction_constants.append((tr, scale))
-        if body_force is not None:
-            rho0 = model.n_0S * model_params_rho(model, "rho_SR") + (1 - model.n_0S) * (
-                model_params_rho(model, "rho_FR")
-            )
-            R_u -= rho0 * ufl.dot(ufl.as_vector(body_force[:gdim]), v) * dx
 
         # mixture volume balance with Darcy flow
         k = model.permeability_of(J)
-        flux_ref = J * k * Cinv * ufl.grad(p)  # = -J F^{-1} w_F (without body force)
-        if body_force is not None:
-            rhoFR = model_params_rho(model, "rho_FR")
-            flux_ref -= J * k * F2inv * ufl.as_vector(body_force[:gdim]) * rhoFR
+        flux_ref = J * k * Cinv * ufl.grad(p)  # = -J F^{-1} w_F (no body force)
         R_p = (J - J_n) * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
         self.darcy_velocity = -k * (F2inv.T * ufl.grad(p))  # w_F (current config), mm/s
 
@@ -165,10 +156,3 @@ def _accepts(func, name: str) -> bool:
         return name in inspect.signature(func).parameters
     except (TypeError, ValueError):
         return False
-
-
-def model_params_rho(model, name):
-    params = getattr(model, "params", None)
-    if params is None or not hasattr(params, name):
-        raise ValueError(f"a body force needs the density {name} in the model's parameters")
-    return getattr(params, name)

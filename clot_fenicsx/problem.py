@@ -29,9 +29,9 @@ class CoupledProblem:
     def __init__(self, mesh, facet_tags, groups: dict, model, conditions,
                  quadrature_degree: int = 2, thickness: float = 1.0,
                  reaction: tuple | None = None, petsc_options=None, prefix="clot_",
-                 linear_solver="mumps", body_force=None, stagger_tol=1e-7,
-                 max_stagger=25, damage_coupling="implicit", accelerate=True,
-                 extra_terms=(), stagger_forcing=0.1, reference_tol=1e-8):
+                 linear_solver="mumps", stagger_tol=1e-7, max_stagger=25,
+                 damage_coupling="implicit", extra_terms=(), stagger_forcing=0.1,
+                 reference_tol=1e-8):
         self.mesh = mesh
         self.facet_tags = facet_tags
         self._extra_reactions = {}
@@ -39,7 +39,6 @@ class CoupledProblem:
         self.groups = dict(groups)
         self.thickness = thickness
         self.stagger_tol = stagger_tol
-        self.accelerate = accelerate
         self.max_stagger = max_stagger
         self.stagger_forcing = stagger_forcing  # None: every pass to the SNES tolerances
         # convergence test scaled by the force the specimen carries: a solve also converges
@@ -61,7 +60,7 @@ class CoupledProblem:
                 "the Newton solve) or 'staggered' (d updated with the other internal variables)"
             )
         self.forms = CoupledForms(mesh, model, self.state, self.dx, self.ds, tractions,
-                                  self.groups, body_force,
+                                  self.groups,
                                   implicit_damage=damage_coupling == "implicit",
                                   extra_terms=extra_terms)
         self.W = self.forms.W
@@ -96,7 +95,7 @@ class CoupledProblem:
         n_owned = imap.size_local * self.W.dofmap.index_map_bs
         return dofs[dofs < n_owned]
 
-    def reaction_of(self, group: str, component: int, facet_tags=None) -> float:
+    def reaction_of(self, group: str, component: int) -> float:
         """Reaction force (times ``thickness``) on any Dirichlet-held group and component:
         the residual's action on those dofs, summed over ranks."""
         check_group(group, self.groups)

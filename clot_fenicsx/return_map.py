@@ -150,7 +150,7 @@ class ClotReturnMap:
         J = ufl.det(F)
         H_TCA, H_TC, H_unf = model.switches(I1, J, F)
         Lam0_sq = model.fibrin.rigid_stretch_sq(I1, J)
-        J_cp_e = model.n_0S * ufl.sqrt(ufl.det(com["Cv_inv"]))
+        J_cp_e = model.elastic_compaction_point(com["Cv_inv"])
         d_new = model.damage_from_driving_force(Ybar, com["d"], dt=dt)
         Be_tr = F * com["Cv_inv"] * F.T
         self._pre = lay.evaluator(_vec(ufl.inv(F), Be_tr, d_new, H_unf, Lam0_sq))

@@ -230,7 +230,7 @@ class Simulation:
             t0 = time.perf_counter()
             before = pb.state.snapshot()
             stats = pb.return_map.update()
-            if pb.accelerate and stats.change >= pb.stagger_tol:
+            if stats.change >= pb.stagger_tol:
                 self._aitken.relax(before, passes)
             self.timings["return_map"] += time.perf_counter() - t0
             if stats.change < pb.stagger_tol:

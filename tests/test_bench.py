@@ -76,6 +76,17 @@ def test_iterative_solver_case():
     assert r.mumps_mb is None
 
 
+def test_superlu_dist_gives_the_mumps_steps():
+    """The second direct solver (linear_solver="superlu_dist") solves the same steps as
+    MUMPS: the same forces up to the Newton tolerance."""
+    ref = bench.run_case(WORLD, 4, "full", "mumps", steps=2)
+    r = bench.run_case(WORLD, 4, "full", "superlu_dist", steps=2)
+    f_ref = [s.force for s in ref.steps]
+    assert len(f_ref) == 2 and min(abs(f) for f in f_ref) > 0
+    np.testing.assert_allclose([s.force for s in r.steps], f_ref, rtol=1e-8)
+    assert r.mumps_mb is None
+
+
 def test_fieldsplit_index_sets():
     """The splits partition the owned dofs; u has block size 2 and rigid-body modes."""
     from clot_fenicsx.simulation import CoupledProblem

@@ -185,6 +185,33 @@ def test_damage_never_decreases(mpi_tmp_path):
     assert 0.0 < global_max(WORLD, dg0) <= dmax + 1e-12
 
 
+def test_staggered_damage_coupling_reaches_the_implicit_solution():
+    """damage_coupling="staggered" (d frozen in each solve, updated with Cv^-1 and lambda_fm)
+    converges to the same steps as "implicit" (d(Ybar) inside the Newton solve): the same
+    equations, solved another way; only the stagger tolerance separates them."""
+    out = {}
+    for coupling in ("implicit", "staggered"):
+        msh, tags, groups = notched_half_strip(WORLD, nx=8, ny=8)
+        conditions = [Displacement("ligament", 1), Displacement("left", 0),
+                      Displacement("top", 1, rate=0.5), Drained("top")]
+        pb = CoupledProblem(msh, tags, groups, clot(), conditions, thickness=6.5,
+                            prefix=f"coupling_{coupling}_", damage_coupling=coupling,
+                            stagger_tol=1e-9)
+        records = Simulation(pb, TimeStepping(t_end=4.0, dt=1.0)).run()
+        n = pb.layout.num_owned_cells * pb.layout.points_per_cell
+        out[coupling] = (np.array([r.force for r in records]),
+                         global_max(WORLD, pb.state.get("d")[:n]),
+                         sum(r.stagger_passes for r in records))
+        pb.solver.destroy()
+    (f_i, d_i, passes_i), (f_s, d_s, passes_s) = out["implicit"], out["staggered"]
+    print(f"implicit: d_max {d_i:.4g}, {passes_i} passes; staggered: d_max {d_s:.4g}, "
+          f"{passes_s} passes; max force difference {np.max(np.abs(f_s / f_i - 1)):.2e}")
+    assert d_i > 0.02  # damage is exercised
+    np.testing.assert_allclose(f_s, f_i, rtol=1e-6)
+    assert d_s == pytest.approx(d_i, rel=1e-5)
+    assert passes_s >= passes_i  # the staggered coupling needs at least as many passes
+
+
 # --- Newton ------------------------------------------------------------------------------------
 
 def test_newton_quadratic():

@@ -125,7 +125,7 @@ class ClotModel:
         self.mu_res = self.f_res * (self.n_fib * self.n_0S * params.mu_fib + self.n_m * params.mu_m)
         self.lambda_res = self.f_res * (self.n_fib * params.lambda_fib + self.n_m * params.lambda_m)
         # compaction barriers degraded by damage (the paper) or kept intact
-        self.degrade_compaction = bool(getattr(params, "degrade_compaction", True))
+        self.degrade_compaction = bool(params.degrade_compaction)
 
     def material_state(self, F, Ybar, current: dict, committed: dict,
                        implicit_damage: bool = True, dt=None) -> MaterialState:
@@ -144,9 +144,14 @@ class ClotModel:
             d = self.damage_from_driving_force(Ybar, committed["d"], dt=dt)
         else:
             d = current["d"]
-        J_cp_e = self.n_0S * ufl.sqrt(ufl.det(committed["Cv_inv"]))
-        return MaterialState(F, current["Cv_inv"], current["lam_fm"], d, J_cp_e,
+        return MaterialState(F, current["Cv_inv"], current["lam_fm"], d,
+                             self.elastic_compaction_point(committed["Cv_inv"]),
                              d_switch=committed["d"])
+
+    def elastic_compaction_point(self, Cv_inv):
+        """J_cp^e = n_0S / J_v = n_0S sqrt(det Cv^{-1}) of the viscous state ``Cv_inv`` (the
+        committed one: lagged over the step)."""
+        return self.n_0S * ufl.sqrt(ufl.det(Cv_inv))
 
     # ------------------------------------------------------------------ invariants
     @staticmethod
@@ -335,11 +340,6 @@ class ClotModel:
             + (J * ufl.diff(W, Jv) + Je * ufl.diff(W, Jev)) * FinvT
             + 2.0 * ufl.diff(W, I1ev) * F * s.Cv_inv
         )
-
-    def effective_first_piola_direct(self, s: MaterialState, F_variable):
-        """dW/dF by ufl.diff with respect to the whole tensor (reference for tests);
-        ``s.F`` must be ``F_variable`` (a ``ufl.variable``)."""
-        return ufl.diff(self.energy(s), F_variable)
 
     def effective_cauchy(self, s: MaterialState):
         """T_E = J^{-1} P_E F^T (MPa)."""

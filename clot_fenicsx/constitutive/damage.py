@@ -72,8 +72,8 @@ class Damage:
             a_t=p.a_t,
             cd0_over_beta=p.cd0_over_beta,
             evolving_regularization=p.evolving_regularization,
-            tau_d=getattr(p, "tau_d", 0.0),
-            f_res=getattr(p, "f_res", 0.0),
+            tau_d=p.tau_d,
+            f_res=p.f_res,
         )
 
     def f_fib(self, d, H_TC):
