@@ -1,6 +1,6 @@
 r"""Crack measures of a case, step by step and at its end (docs/fracture.md, "Measures").
 
-A :class:`CrackMonitor`, built by :func:`clot_fenicsx.studies.common.run_case` and called
+A :class:`CrackMonitor`, built by :class:`clot_fenicsx.driver.CaseRun` and called
 after every accepted step, reads the damage d at the owned quadrature points (reference
 coordinates, mm); a :class:`CrackTracker` (numpy and MPI only) derives from it
 
