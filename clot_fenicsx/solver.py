@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -127,7 +128,11 @@ class SolveResult:
 class NonlinearSolver:
     """Solve F(w) = 0 for the dolfinx Function ``w`` with Dirichlet conditions ``bcs``."""
 
-    _written: set = set()  # option names this wrapper wrote into the global database
+    #: option name -> number of live solvers that wrote it into the global database; the
+    #: names are deleted again when the last of them is destroyed or garbage-collected, so
+    #: that the database (at most 512 entries in PETSc 3.18) does not fill up over many
+    #: problems in one process
+    _live: dict = {}
 
     def __init__(self, F, J, w, bcs, prefix="clot_", options=None, linear_solver="mumps",
                  name="coupled"):
@@ -158,13 +163,19 @@ class NonlinearSolver:
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(prefix)
         db = PETSc.Options()
+        mine = []
         for k, v in opts.items():
             # do not override what the user set on the command line for this prefix, but
             # do override what an earlier solver with the same prefix wrote
             name = prefix + k
-            if not db.hasName(name) or name in NonlinearSolver._written:
+            if not db.hasName(name) or name in NonlinearSolver._live:
                 db[name] = v
-                NonlinearSolver._written.add(name)
+                NonlinearSolver._live[name] = NonlinearSolver._live.get(name, 0) + 1
+                mine.append(name)
+        # PETSc reads some of them only at the first solve (PC set-up, MUMPS): keep them
+        # while this solver lives
+        self._release_options = weakref.finalize(self, _release_options, mine)
+        self._release_options.atexit = False  # PETSc may be finalized by then
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A)
         self.snes.setMonitor(self._monitor)
@@ -287,12 +298,26 @@ class NonlinearSolver:
         return b
 
     def destroy(self):
+        self._release_options()
         for _, index_set in self._splits:
             index_set.destroy()
         self.snes.destroy()
         self.A.destroy()
         self.b.destroy()
         self.x.destroy()
+
+
+def _release_options(names) -> None:
+    """Delete the option ``names`` a solver wrote, unless another live solver wrote them too.
+    Local (no collective call): safe from a garbage-collection finalizer."""
+    db = PETSc.Options()
+    for name in names:
+        left = NonlinearSolver._live.get(name, 0) - 1
+        if left > 0:
+            NonlinearSolver._live[name] = left
+        else:
+            NonlinearSolver._live.pop(name, None)
+            db.delValue(name)
 
 
 def fieldsplit_index_sets(W, splits) -> list:

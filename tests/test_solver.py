@@ -59,3 +59,32 @@ def test_coupled_problem_checks_reference_tol():
 
     with pytest.raises(ValueError, match="reference_tol"):
         CoupledProblem(None, None, {}, None, [], reference_tol=0.1)
+
+
+def test_solvers_release_their_options():
+    """Each solver writes its options (about a dozen) into PETSc's global database, which
+    holds at most 512 in PETSc 3.18: a destroyed or garbage-collected solver removes its own,
+    so that a process may build any number of problems (a long test session, a study)."""
+    import gc
+
+    from petsc4py import PETSc
+
+    db = PETSc.Options()
+    before = set(db.getAll())
+    for i in range(60):  # 60 x ~12 options would overflow the database
+        solver, _ = _problem(f"release_{i}_")
+        assert f"release_{i}_snes_max_it" in db.getAll()
+        if i % 2:
+            solver.destroy()
+        del solver
+        gc.collect()
+    left = [k for k in set(db.getAll()) - before if k.startswith("release_")]
+    assert not left, left
+    # an option given by the user (command line, PETSC_OPTIONS) for a prefix is kept
+    db["release_user_snes_max_it"] = 3
+    solver, _ = _problem("release_user_")
+    assert solver.snes.getTolerances()[3] == 3
+    del solver
+    gc.collect()
+    assert db.getAll().get("release_user_snes_max_it") == "3"
+    db.delValue("release_user_snes_max_it")
