@@ -15,7 +15,6 @@ import tomllib
 
 import pytest
 
-from clot_fenicsx import parameters as prm
 from clot_fenicsx.commands import params as params_cmd
 from clot_fenicsx.parameters import (
     PARAMETER_INFO,
@@ -195,12 +194,12 @@ def test_with_overrides_bool(text, value):
 
 
 def test_parse_assignments():
-    assert prm.parse_assignments(["a=1", " b = x=y "]) == {"a": "1", "b": "x=y"}
+    assert params_cmd.parse_assignments(["a=1", " b = x=y "]) == {"a": "1", "b": "x=y"}
     with pytest.raises(ParameterError) as exc:
-        prm.parse_assignments(["mu_fib"])
+        params_cmd.parse_assignments(["mu_fib"])
     assert_names(exc, "NAME=VALUE", "'mu_fib'")
     with pytest.raises(ParameterError) as exc:
-        prm.parse_assignments(["mu_fib=1", "mu_fib=2"])
+        params_cmd.parse_assignments(["mu_fib=1", "mu_fib=2"])
     assert_names(exc, "mu_fib", "twice")
 
 
@@ -219,33 +218,23 @@ def test_from_dict_partial_uses_middle_or_preset_key():
     assert p == preset("high").replace(b_S=2.5)
 
 
-@pytest.mark.parametrize("writer", ["builtin", "tomli_w"])
 @pytest.mark.parametrize("name", ["low", "middle", "high"])
-def test_toml_round_trip(tmp_path, monkeypatch, writer, name):
-    if writer == "builtin":
-        monkeypatch.setattr(prm, "_tomli_w", None)
-    else:
-        monkeypatch.setattr(prm, "_tomli_w", pytest.importorskip("tomli_w"))
+def test_toml_round_trip(tmp_path, name):
     p = preset(name).replace(evolving_regularization=False, swelling="current", h=1e-10)
-    path = tmp_path / f"{name}-{writer}.toml"
+    path = tmp_path / f"{name}.toml"
     p.to_toml(path)
     data = tomllib.loads(path.read_text(encoding="utf-8"))
     assert list(data) == FIELD_NAMES  # flat, complete, derived quantities only in comments
     assert ClotParameters.from_toml(path) == p
 
 
-def test_builtin_and_tomli_w_writers_agree(monkeypatch):
+def test_toml_values_are_written_by_tomli_w():
     tomli_w = pytest.importorskip("tomli_w")
     p = preset("high")
-    monkeypatch.setattr(prm, "_tomli_w", tomli_w)
-    a = p.to_toml_string()
-    monkeypatch.setattr(prm, "_tomli_w", None)
-    assert p.to_toml_string() == a
-
-
-@pytest.mark.parametrize("text", ['plain', 'quote " back \\ slash', "tab\tnew\nline", "µm λ"])
-def test_builtin_toml_string_escaping(text):
-    assert tomllib.loads(f"x = {prm._toml_value(text)}")["x"] == text
+    lines = [line for line in p.to_toml_string().splitlines() if line and line[0] != "#"]
+    assert len(lines) == len(FIELD_NAMES)
+    for name, line in zip(FIELD_NAMES, lines):
+        assert line.startswith(tomli_w.dumps({name: getattr(p, name)}).strip() + " "), line
 
 
 def test_toml_with_preset_key(tmp_path):
@@ -277,7 +266,7 @@ def test_fields_table_documents_every_parameter():
     for r in rows:
         assert r.symbol and r.unit and r.meaning and r.source, r.name
         assert PARAMETER_INFO[r.name].unit == r.unit
-    text = ClotParameters().format_table()
+    text = params_cmd.format_table(ClotParameters())
     for r in rows:
         assert r.name in text
     assert "7.9704" in text

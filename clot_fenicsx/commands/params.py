@@ -19,8 +19,9 @@ checked before anything is printed.
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 from clot_fenicsx.commands import add_command, standalone_parser
 from clot_fenicsx.commands.common import InputError, prepare_output_file, report_input_error
@@ -29,12 +30,12 @@ from clot_fenicsx.parameters import (
     PRESET_NAMES,
     ClotParameters,
     ParameterError,
-    parse_assignments,
     preset,
 )
 
-__all__ = ["add_arguments", "build_parser", "check_output_file", "load_parameters", "main",
-           "register", "run"]
+__all__ = ["add_arguments", "build_parser", "check_output_file", "format_table",
+           "load_parameters", "main", "parse_assignment", "parse_assignments", "register",
+           "run"]
 
 NAME = "params"
 HELP = "show, check and write a model parameter set (units mm, MPa, s)"
@@ -51,6 +52,55 @@ examples:
 EXIT_INVALID = 2
 #: Exit code when --out cannot be written.
 EXIT_WRITE_FAILED = 1
+
+
+def parse_assignment(text: str) -> tuple[str, str]:
+    """Split a CLI assignment ``"NAME=VALUE"`` into ``("NAME", "VALUE")`` (both stripped)."""
+    name, sep, value = text.partition("=")
+    name, value = name.strip(), value.strip()
+    if not sep or not name:
+        raise ParameterError(f"expected NAME=VALUE, got {text!r}", None, text)
+    return name, value
+
+
+def parse_assignments(items: Iterable[str]) -> dict[str, str]:
+    """``["a=1", "b=x"]`` -> ``{"a": "1", "b": "x"}``; a repeated name is an error."""
+    out: dict[str, str] = {}
+    for item in items:
+        name, value = parse_assignment(item)
+        if name in out:
+            raise ParameterError(
+                f"{name} is set twice ({name}={out[name]!r} and {name}={value!r})", name, value)
+        out[name] = value
+    return out
+
+
+def _format_value(value: Any, derived: bool) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:.6g}" if derived else repr(value)
+    return str(value)
+
+
+def format_table(params: ClotParameters, *, derived: bool = True) -> str:
+    """Aligned text table of ``params``: name, value, unit, symbol, meaning; grouped."""
+    rows = params.fields_table(derived=derived)
+    values = [_format_value(r.value, r.group == "derived") for r in rows]
+    wn = max(len(r.name) for r in rows)
+    wv = max(len(v) for v in values)
+    wu = max(len(r.unit) for r in rows)
+    ws = max(len(r.symbol) for r in rows)
+    header = f"{'name':<{wn}}  {'value':>{wv}}  {'unit':<{wu}}  {'symbol':<{ws}}  meaning"
+    lines = [header, "-" * len(header)]
+    group = None
+    for r, v in zip(rows, values):
+        if r.group != group:
+            lines.append(f"[{r.group}]")
+            group = r.group
+        lines.append(
+            f"{r.name:<{wn}}  {v:>{wv}}  {r.unit:<{wu}}  {r.symbol:<{ws}}  {r.meaning}")
+    return "\n".join(lines)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -139,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
         except InputError as err:
             return report_input_error(NAME, err)
     print(f"# clot-fenicsx parameters ({_describe_origin(args)}); units mm, MPa, s")
-    print(params.format_table())
+    print(format_table(params))
     if out:
         try:
             params.to_toml(out)

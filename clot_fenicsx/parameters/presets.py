@@ -1,0 +1,39 @@
+"""The named parameter sets of the paper (low / middle / high fibrin content) and the
+overrides of the numerical failure regularisation used by the fracture demos."""
+
+import types
+from collections.abc import Mapping
+
+from .clot_parameters import ClotParameters
+from .info import PRESET_KEY, ParameterError
+
+__all__ = ["DEFAULT_PRESET", "FRACTURE_REGULARISATION", "PRESETS", "PRESET_KEY",
+           "PRESET_NAMES", "preset"]
+
+#: Overrides that switch on the numerical regularisation of failure for fracture runs past
+#: the peak force (docs/parameters.md, "Loading past the peak force"):
+#: ``preset("middle").with_overrides(FRACTURE_REGULARISATION)``.
+FRACTURE_REGULARISATION = {"tau_d": 0.1, "degrade_compaction": False, "f_res": 3e-3}
+
+#: Name of the preset that equals ``ClotParameters()``.
+DEFAULT_PRESET = "middle"
+
+#: Fibrin content of whole blood clots, table:parameter_whole_blood_clot / Fig. 14.
+_N_FIB = {"low": 0.15, "middle": 0.35, "high": 0.643}
+
+#: Preset name -> parameter set (all table values; they differ only in n_fib).
+PRESETS: Mapping[str, ClotParameters] = types.MappingProxyType(
+    {name: ClotParameters(n_fib=n_fib) for name, n_fib in _N_FIB.items()})
+
+#: Allowed preset names, in order of increasing fibrin content.
+PRESET_NAMES: tuple[str, ...] = tuple(PRESETS)
+
+
+def preset(name: str) -> ClotParameters:
+    """The parameter set of a preset: ``"low"``, ``"middle"`` or ``"high"`` fibrin content."""
+    try:
+        return PRESETS[name]
+    except (KeyError, TypeError):
+        raise ParameterError(
+            f"preset = {name!r} is not a known preset; allowed: "
+            f"{', '.join(repr(n) for n in PRESET_NAMES)}", PRESET_KEY, name) from None
