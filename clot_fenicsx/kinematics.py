@@ -38,6 +38,12 @@ def in_plane(T3, gdim: int):
     return ufl.as_matrix([[T3[i, j] for j in range(gdim)] for i in range(gdim)])
 
 
+def in_plane_transpose(T3, gdim: int):
+    """The transpose of the gdim x gdim block of a 3x3 tensor, e.g. F^T for the Cauchy
+    stress T = P F^T / J of a plane-strain problem (P holds the in-plane columns)."""
+    return in_plane(T3, gdim).T
+
+
 def spatial_gradient(F3, grad_X, gdim: int):
     """grad_x f = F^{-T} Grad_X f for a scalar field (in-plane part in 2D)."""
     Finv = ufl.inv(in_plane(F3, gdim))

@@ -16,6 +16,7 @@ from mpi4py import MPI
 from .boundary import DirichletSet, Traction, check_group
 from .constitutive import ClotModel
 from .forms import CoupledForms
+from .kinematics import in_plane_transpose
 from .return_map import ClotReturnMap
 from .solver import NonlinearSolver
 from .state import InternalState, QuadratureLayout
@@ -130,15 +131,9 @@ class CoupledProblem:
             "darcy_velocity": f.darcy_velocity,
             "J": J,
         }
-        T = f.P * compat_transpose_F(f.F, self.mesh.geometry.dim) / J
+        T = f.P * in_plane_transpose(f.F, self.mesh.geometry.dim) / J
         out["cauchy_stress"] = T
         if self.state is not None:
             out["damage"] = f.material.d
             out["lambda_fm"] = self.state.current["lam_fm"]
         return out
-
-
-def compat_transpose_F(F3, gdim):
-    from .kinematics import in_plane
-
-    return in_plane(F3, gdim).T
