@@ -1,4 +1,5 @@
-r"""Field snapshots gathered on rank 0 and contour plots of them (pyvista, off-screen).
+r"""Field snapshots gathered on rank 0 and contour plots of them (pyvista, off-screen); the
+curves of material-point results are plotted by :mod:`clot_fenicsx.curve_plots`.
 
 :class:`SnapshotProbe` compiles, once per problem, the projections of the fields to plot --
 cell averages (DG0, the exact L2 projection of :class:`clot_fenicsx.io.CellAverage`) of damage,

@@ -200,7 +200,7 @@ def test_cli_bad_values_exit_2(argv, capsys):
 
 @pytest.mark.skip_in_parallel
 def test_plot_several_curves(point, tmp_path):
-    from clot_fenicsx.plotting import plot_uniaxial
+    from clot_fenicsx.curve_plots import plot_uniaxial
 
     p = preset("middle")
     a = run(point, p, rate=1 / 30, lam_max=1.5, steps=10)

@@ -160,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
             write_csv(res, args.out)
             print(f"# CSV written to {args.out}")
         if args.plot:
-            from clot_fenicsx.plotting import plot_uniaxial
+            from clot_fenicsx.curve_plots import plot_uniaxial
 
             origin = args.preset or DEFAULT_PRESET
             plot_uniaxial(res, args.plot, title=(

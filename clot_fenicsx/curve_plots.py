@@ -1,4 +1,5 @@
-"""Plots of material-point results (matplotlib, Agg back-end: no display needed).
+"""Curves of material-point results (matplotlib, Agg back-end: no display needed); the fields
+of a problem are plotted by :mod:`clot_fenicsx.field_plots`.
 
 :func:`plot_uniaxial` draws the Cauchy stress T11, the monomer stretch lambda_fm and the damage
 d against the stretch lambda for one or several results of
