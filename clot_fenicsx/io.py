@@ -8,6 +8,7 @@ displacement is interpolated to P1 (what XDMF can show).
 from __future__ import annotations
 
 import csv
+import math
 import os
 from pathlib import Path
 
@@ -159,3 +160,22 @@ class FieldWriter:
 
     def close(self) -> None:
         self._file.close()
+
+
+def jsonable(x):
+    """``x`` with numpy scalars and arrays as Python numbers and lists, tuples as lists, dict
+    keys as strings, and non-finite floats as None: what ``json.dump`` writes as valid JSON."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    return x

@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
 
     from mpi4py import MPI
 
-    from clot_fenicsx.commands.demo import prepare_out_dir
+    from clot_fenicsx.commands.common import prepare_output_dir_on_rank0
     from clot_fenicsx.solver import LINEAR_SOLVERS
 
     opts = options_from_args(args)
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                   f"{sorted(LINEAR_SOLVERS)}", file=sys.stderr)
         return 2
     try:
-        prepare_out_dir(args.out, comm)
+        prepare_output_dir_on_rank0(comm, args.out, overwrite=True, what="--out")
     except InputError as err:
         return report_input_error("bench", err, comm)
     if comm.rank == 0:

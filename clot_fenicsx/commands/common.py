@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILED", "EXIT_OK", "InputError", "prepare_output_dir",
-           "prepare_output_file", "report_input_error"]
+           "prepare_output_dir_on_rank0", "prepare_output_file", "report_input_error"]
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -74,6 +74,22 @@ def prepare_output_dir(path, *, overwrite: bool = False, resume: bool = False,
             except OSError as err:
                 raise InputError(f"{what} {path} cannot be created: {err.strerror}") from None
     return path
+
+
+def prepare_output_dir_on_rank0(comm, path, **options) -> Path:
+    """:func:`prepare_output_dir` ``(path, **options)`` run on rank 0 of ``comm`` only (one
+    rank checks and creates the folder); its :class:`InputError` is raised on every rank
+    alike. Collective."""
+    error = None
+    if comm.rank == 0:
+        try:
+            prepare_output_dir(path, **options)
+        except InputError as err:
+            error = str(err)
+    error = comm.bcast(error, root=0)
+    if error is not None:
+        raise InputError(error)
+    return Path(path)
 
 
 def prepare_output_file(path, *, overwrite: bool = False, what: str = "output file") -> Path:

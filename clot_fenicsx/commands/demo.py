@@ -17,10 +17,14 @@ import logging
 import sys
 from pathlib import Path
 
-from clot_fenicsx.commands.common import InputError, prepare_output_dir, report_input_error
+from clot_fenicsx.commands.common import (
+    InputError,
+    prepare_output_dir_on_rank0,
+    report_input_error,
+)
 from clot_fenicsx.studies import DEMOS
 
-__all__ = ["prepare_out_dir", "register", "run"]
+__all__ = ["register", "run"]
 
 
 def register(subparsers) -> None:
@@ -98,7 +102,7 @@ def run(args) -> int:
             return 2
         options["combine"] = args.combine
     try:
-        prepare_out_dir(out, comm)
+        prepare_output_dir_on_rank0(comm, out, overwrite=True, what="--out")
     except InputError as err:
         return report_input_error("demo", err, comm)
     try:
@@ -125,18 +129,3 @@ def run(args) -> int:
               "(their curves stop at the last accepted step; see report.md)", file=sys.stderr,
               flush=True)
     return 1 if failed else 0
-
-
-def prepare_out_dir(out, comm) -> None:
-    """Check and make the output folder ``out`` on rank 0 before anything runs; an existing
-    folder is reused (overwrite semantics). Raises :class:`InputError` on every rank alike.
-    Also used by ``clot-fenicsx bench``."""
-    error = None
-    if comm.rank == 0:
-        try:
-            prepare_output_dir(out, overwrite=True, what="--out")
-        except InputError as err:
-            error = str(err)
-    error = comm.bcast(error, root=0)
-    if error is not None:
-        raise InputError(error)

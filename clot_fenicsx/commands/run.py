@@ -22,7 +22,7 @@ from clot_fenicsx.commands.common import (
     EXIT_FAILED,
     EXIT_OK,
     InputError,
-    prepare_output_dir,
+    prepare_output_dir_on_rank0,
     report_input_error,
 )
 
@@ -81,20 +81,6 @@ def configure_logging(args, comm) -> None:
                                                           else logging.ERROR)
 
 
-def _collective(comm, func):
-    """Run ``func`` on rank 0; its InputError (or CaseFileError) is raised on every rank."""
-    error, value = None, None
-    if comm.rank == 0:
-        try:
-            value = func()
-        except (InputError, ValueError) as err:
-            error = err
-    error, value = comm.bcast((error, value), root=0)
-    if error is not None:
-        raise error
-    return value
-
-
 def prepare(args, comm):
     """Validate everything before anything is written: the case file, its mesh and groups,
     the output folder. Returns (case dict, Case, output folder)."""
@@ -117,8 +103,8 @@ def prepare(args, comm):
     if args.resume and not (out / "checkpoint").is_dir() and not (out / "checkpoint.old").is_dir():
         raise InputError(f"--resume: {out} holds no checkpoint/ (nothing to continue); run "
                          "without --resume")
-    _collective(comm, lambda: prepare_output_dir(out, overwrite=args.overwrite,
-                                                 resume=args.resume, create=False))
+    prepare_output_dir_on_rank0(comm, out, overwrite=args.overwrite, resume=args.resume,
+                                create=False)
     return case, built, out
 
 
@@ -168,9 +154,9 @@ def run(args) -> int:
                "case_file": {k: v for k, v in case.items() if k != "base_dir"},
                "resumed": bool(args.resume)}
     if comm.rank == 0:
-        from clot_fenicsx.studies.common import _jsonable
+        from clot_fenicsx.io import jsonable
 
-        (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=2))
+        (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2))
         line = {k: summary.get(k) for k in ("status", "steps", "peak_force_N",
                                              "critical_displacement_mm", "wall_time_s")}
         print(f"{case['name']}: {json.dumps(line)}; results in {out}", flush=True)

@@ -16,7 +16,8 @@ the same communicator, and a report. Output folder layout (``results/NAME`` by d
 
 Each case runs through the package's one case driver (:class:`clot_fenicsx.driver.CaseRun`,
 the same as ``clot-fenicsx run``); this module adds what a demo has beyond its cases: the
-figures, the paper's statements next to the measured numbers, summary.json and report.md.
+figures, the paper's statements next to the measured numbers, summary.json and report.md
+(whose text :mod:`clot_fenicsx.studies.report` writes).
 
 Everything is collective (call on every rank); only rank 0 writes files and plots.
 """
@@ -26,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +45,9 @@ from ..cases import (
     model_parameters,
 )
 from ..driver import _sanitize, run_case
+from ..io import jsonable
 from ..postprocess import FieldSnapshot, peak
+from .report import markdown_report
 
 __all__ = [
     "Case",
@@ -282,107 +284,7 @@ class Study:
             summary["combined_from"] = self.sources
         if self.rank0:
             with open(self.out / "summary.json", "w") as fh:
-                json.dump(_jsonable(summary), fh, indent=2)
-            (self.out / "report.md").write_text(self._markdown(summary))
+                json.dump(jsonable(summary), fh, indent=2)
+            (self.out / "report.md").write_text(markdown_report(self, summary))
         self.comm.barrier()
         return summary
-
-    def _markdown(self, summary) -> str:
-        mode = "quick (`--quick`)" if self.quick else "full resolution"
-        lines = [f"# {self.title}", "",
-                 f"Reproduces the paper's {self.figures_paper}. Mode: {mode}; "
-                 f"{self.comm.size} MPI rank(s); wall time {summary['wall_time_s']:.0f} s "
-                 f"(CPU time of the busiest rank {summary['cpu_time_s']:.0f} s: the wall time on "
-                 "an otherwise idle machine).", ""]
-        if self.sources:
-            lines += ["Combined from finished runs (times above are their sums): " + "; ".join(
-                f"`{x['folder']}` ({', '.join(x['cases'])}: {x['ranks']} rank(s), "
-                f"{x['wall_time_s']:.0f} s)" for x in self.sources) + ".", ""]
-        if self.regularisation:
-            lines += ["Failure is regularised numerically so that the runs can continue past the "
-                      f"force maximum (not in the paper): `{self.regularisation}` "
-                      "(`clot_fenicsx.parameters.FRACTURE_REGULARISATION`, see "
-                      "docs/parameters.md), with tau_d scaled to 0.05 mm of load-point travel "
-                      "(tau_d = 0.1 s x 0.5 mm/s / rate; the value of every case is in "
-                      "summary.json); `--paper-law` runs the paper's rate-independent law "
-                      "instead.", ""]
-        else:
-            lines += ["Damage law: the paper's rate-independent law (no numerical "
-                      "regularisation of failure).", ""]
-        for title, text in self.sections:
-            lines += [f"## {title}", "", text.strip(), ""]
-        lines += ["## Cases", "",
-                  "| case | cells | dofs | h_min (mm) | steps | status | peak force (N) "
-                  "| u_c (mm) | max d | wall (s) |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
-        for r in self.results:
-            pk = r.peak
-            lines.append(
-                f"| {r.label} | {r.cells} | {r.dofs} | {r.h_min:g} | {r.steps} | {r.status} | "
-                + (f"{pk.force:.4g}{'' if pk.passed else ' (not passed)'} | {pk.displacement:.3g}"
-                   if pk else "- | -")
-                + f" | {float(np.max(r.curve['d_max'], initial=0.0)):.3f} | {r.wall_time:.0f} |")
-        lines.append("")
-        lines += _crack_table(self.results)
-        failed = [r for r in self.results if r.failure]
-        if failed:
-            lines += ["Solver failures (the curve stops at the last accepted step):", ""]
-            for r in failed:
-                u_last = r.curve["u"][-1] if len(r.curve["u"]) else 0.0
-                lines.append(f"- **{r.label}** at u = {u_last:.4g} mm: `{r.failure[:400]}`")
-            lines.append("")
-        lines += ["## Paper vs this run", "",
-                  "| figure | the paper says | measured here | agrees? |", "|---|---|---|---|"]
-        for c in self.claims:
-            verdict = {True: "yes", False: "**no**", None: "not testable"}[c.holds]
-            note = f" ({c.note})" if c.note else ""
-            lines.append(f"| {c.figure} | {c.paper} | {c.measured} | {verdict}{note} |")
-        lines.append("")
-        lines += ["## Figures", ""]
-        for path, caption in self.figures:
-            lines += [f"![{caption}]({path})", "", f"*{caption}*", ""]
-        lines += ["## Files", "",
-                  "`summary.json` (all numbers), `curves/*.csv`, `cases/*/history.csv` and "
-                  "`cases/*/fields.xdmf` (open in ParaView), `snapshots/*.npz` "
-                  "(`clot_fenicsx.postprocess.FieldSnapshot.load`).", ""]
-        return "\n".join(lines)
-
-
-def _crack_table(results) -> list[str]:
-    """Markdown lines: the crack measures of each case (docs/fracture.md, "Measures")."""
-    rows = [r for r in results if "dissipated_energy_mJ" in r.meta]
-    if not rows:
-        return []
-
-    def num(v, fmt=".3g"):
-        return "-" if v is None or not math.isfinite(v) else format(v, fmt)
-
-    lines = ["Crack measures (docs/fracture.md, \"Measures\"):", "",
-             "| case | initiation site | at u (mm) | crack length (mm) | V_c (mm/s) "
-             "| D/V_c (mm) | dissipated (mJ) | wake band (mm) |", "|---" * 8 + "|"]
-    for r in rows:
-        m = r.meta
-        lines.append(f"| {r.label} | {m.get('initiation_site') or '-'} "
-                     f"| {num(m.get('initiation_displacement'))} "
-                     f"| {num(m.get('crack_length_mm'))} "
-                     f"| {num(m.get('crack_speed_mm_s'))} | {num(m.get('transport_length_mm'))} "
-                     f"| {num(m.get('dissipated_energy_mJ'))} "
-                     f"| {num(m.get('wake_band_width_mm'))} |")
-    return lines + [""]
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    return x
