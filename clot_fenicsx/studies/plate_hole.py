@@ -142,6 +142,20 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
     study = Study("plate-hole", "Plate with a central hole: mesh objectivity and c_d0/beta_d",
                   out, quick, comm, figures_paper="Figs. 10-12 (Sec. 4.1)", regularise=regularise)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
+    ladder, cd_results = _run_cases(study, cfg)
+    bands = {r.name: measure_band(r) for r in ladder + cd_results}
+    _mesh_claims(study, cfg, ladder, cd_results, bands)
+    ls = np.array([length_scale(c) for c in cfg["cd_study"]])
+    wc = _cd_claims(study, cfg, cd_results, bands, ls)
+    _separation_claims(study, ladder, cd_results, ls)
+    if plots and study.rank0:
+        _figures(study, cfg, ladder, cd_results, bands, ls, wc)
+    return study.write()
+
+
+def _run_cases(study, cfg):
+    """Run the mesh ladder and the c_d0/β_d series (reusing the ladder's case at the series'
+    mesh and c_d0/β_d); returns (ladder results, series results in cfg["cd_study"] order)."""
     ladder = []
     for key, h in cfg["ladder"]:
         ladder.append(study.run(_case(f"mesh_{key}", f"h_min = {h:g} mm", key, h, cfg["cd"], cfg)))
@@ -153,10 +167,11 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
             continue
         by_cd[cd] = study.run(_case(f"cd_{cd:g}", f"c_d0/β_d = {cd:g} mm²", cfg["cd_mesh"], h_cd,
                                     cd, cfg))
-    cd_results = [by_cd[cd] for cd in cfg["cd_study"]]
+    return ladder, [by_cd[cd] for cd in cfg["cd_study"]]
 
-    # ---- numbers
-    bands = {r.name: measure_band(r) for r in ladder + cd_results}
+
+def _mesh_claims(study, cfg, ladder, cd_results, bands):
+    """The numbers of both series, and the claims on the mesh ladder (Figs. 10, 11a)."""
     peaks = [r.peak.force for r in ladder]
     spread = (max(peaks) - min(peaks)) / np.mean(peaks)
     study.numbers.update({
@@ -172,8 +187,6 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
                                       for r in cd_results],
         "bands": bands,
     })
-
-    # ---- claims
     all_passed = all(r.peak.passed for r in ladder)
     note = "" if all_passed else "the maximum is the last converged point for some meshes"
     study.claim("Fig. 11a", "the difference of the reaction force between the three mesh "
@@ -194,8 +207,11 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
                 + ", ".join(f"{bands[r.name].get('d_max', 0):.2g}" for r in ladder),
                 bool(wspread < 0.25) if math.isfinite(wspread) else None,
                 "criterion used here: spread < 25 %")
+
+
+def _cd_claims(study, cfg, cd_results, bands, ls):
+    """The claims on the c_d0/β_d series (Figs. 11b, 12); returns its band widths (mm)."""
     wc = [bands[r.name].get("band_width_region_mm", math.nan) for r in cd_results]
-    ls = np.array([length_scale(c) for c in cfg["cd_study"]])
     study.claim("Fig. 12", "the damage zone bandwidth broadens with the increase of c_d/β_d",
                 "band widths " + ", ".join(f"{w:.3g}" for w in wc) + " mm for c_d0/β_d = "
                 + ", ".join(f"{c:g}" for c in cfg["cd_study"]) + " mm² (at d_max = "
@@ -220,8 +236,12 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
                 "u_c " + ", ".join(f"{u:.3g}" for u in uc) + " mm",
                 bool(np.all(np.diff(uc) > 0)),
                 "" if passed else "not every run passed its maximum")
+    return wc
 
-    # ---- fracture to separation (docs/fracture.md)
+
+def _separation_claims(study, ladder, cd_results, ls):
+    """Fracture to separation (docs/fracture.md): where the crack starts, whether the plate
+    separates, the band in the crack's wake."""
     everyone = ladder + [r for r in cd_results if r not in ladder]
     sep = {r.name: r.summary() for r in everyone}
     study.numbers.update({
@@ -249,44 +269,44 @@ def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = 
                     f"slope vs l {slope_w:.2f}", bool(np.all(np.diff(ww) > 0)),
                     "measured across the crack halfway along it in the last state")
 
-    # ---- figures
-    if plots and study.rank0:
-        from ..field_plots import plot_field
 
-        plot_curves(ladder, study.figure("fig11a_mesh_force_displacement.png",
-                                         "Fig. 11a: force-displacement, three meshes"),
-                    xlabel="top displacement u_y (mm)", ylabel="reaction force, quarter (N)",
-                    title=f"mesh ladder, c_d0/β_d = {cfg['cd']:g} mm²")
-        plot_curves(cd_results, study.figure("fig11b_cd_force_displacement.png",
-                                             "Fig. 11b: force-displacement, three c_d0/β_d"),
-                    xlabel="top displacement u_y (mm)", ylabel="reaction force, quarter (N)",
-                    title=f"moderate mesh ({cfg['cd_mesh']})",
-                    labels=[f"c_d0/β_d = {c:g} mm²" for c in cfg["cd_study"]])
-        snaps = [r.peak_snapshot or r.last_snapshot for r in ladder]
-        plot_field(snaps, "damage", study.figure("fig10_damage_meshes.png",
-                                                 "Fig. 10: damage at the maximum force"),
-                   titles=[f"{r.label}\n{s.label}" for r, s in zip(ladder, snaps)],
-                   clim=(0.0, max(float(s.cell_data['damage'].max()) for s in snaps) or 1.0),
-                   show_edges=True)
-        d = ladder[0].specimen.dimensions
-        zoom = (d.radius - 0.5, d.radius + 3.5, 0.0, 2.0)
-        plot_field(snaps, "damage", study.figure("fig10_damage_meshes_zoom.png",
-                                                 "damage at the hole (undeformed, zoom)"),
-                   titles=[r.label for r in ladder], deformed=False, window=zoom,
-                   show_edges=True)
-        snaps = [r.peak_snapshot or r.last_snapshot for r in cd_results]
-        titles = [f"c_d0/β_d = {c:g} mm²\n{s.label}" for c, s in zip(cfg["cd_study"], snaps)]
-        plot_field(snaps, "damage", study.figure("fig12_damage_cd.png",
-                                                 "Fig. 12: damage at the maximum force"),
-                   titles=titles,
-                   clim=(0.0, max(float(s.cell_data['damage'].max()) for s in snaps) or 1.0))
-        plot_field(snaps, "damage", study.figure("fig12_damage_cd_zoom.png",
-                                                 "damage at the hole (undeformed, zoom)"),
-                   titles=titles, deformed=False, window=zoom)
-        _plot_band_widths(study, cfg, ls, wc,
-                          [bands[r.name].get("band_width_profile_mm", math.nan)
-                           for r in cd_results])
-    return study.write()
+def _figures(study, cfg, ladder, cd_results, bands, ls, wc):
+    """Figs. 10-12 and the band widths against l (rank 0)."""
+    from ..field_plots import plot_field
+
+    plot_curves(ladder, study.figure("fig11a_mesh_force_displacement.png",
+                                     "Fig. 11a: force-displacement, three meshes"),
+                xlabel="top displacement u_y (mm)", ylabel="reaction force, quarter (N)",
+                title=f"mesh ladder, c_d0/β_d = {cfg['cd']:g} mm²")
+    plot_curves(cd_results, study.figure("fig11b_cd_force_displacement.png",
+                                         "Fig. 11b: force-displacement, three c_d0/β_d"),
+                xlabel="top displacement u_y (mm)", ylabel="reaction force, quarter (N)",
+                title=f"moderate mesh ({cfg['cd_mesh']})",
+                labels=[f"c_d0/β_d = {c:g} mm²" for c in cfg["cd_study"]])
+    snaps = [r.peak_snapshot or r.last_snapshot for r in ladder]
+    plot_field(snaps, "damage", study.figure("fig10_damage_meshes.png",
+                                             "Fig. 10: damage at the maximum force"),
+               titles=[f"{r.label}\n{s.label}" for r, s in zip(ladder, snaps)],
+               clim=(0.0, max(float(s.cell_data['damage'].max()) for s in snaps) or 1.0),
+               show_edges=True)
+    d = ladder[0].specimen.dimensions
+    zoom = (d.radius - 0.5, d.radius + 3.5, 0.0, 2.0)
+    plot_field(snaps, "damage", study.figure("fig10_damage_meshes_zoom.png",
+                                             "damage at the hole (undeformed, zoom)"),
+               titles=[r.label for r in ladder], deformed=False, window=zoom,
+               show_edges=True)
+    snaps = [r.peak_snapshot or r.last_snapshot for r in cd_results]
+    titles = [f"c_d0/β_d = {c:g} mm²\n{s.label}" for c, s in zip(cfg["cd_study"], snaps)]
+    plot_field(snaps, "damage", study.figure("fig12_damage_cd.png",
+                                             "Fig. 12: damage at the maximum force"),
+               titles=titles,
+               clim=(0.0, max(float(s.cell_data['damage'].max()) for s in snaps) or 1.0))
+    plot_field(snaps, "damage", study.figure("fig12_damage_cd_zoom.png",
+                                             "damage at the hole (undeformed, zoom)"),
+               titles=titles, deformed=False, window=zoom)
+    _plot_band_widths(study, cfg, ls, wc,
+                      [bands[r.name].get("band_width_profile_mm", math.nan)
+                       for r in cd_results])
 
 
 def _plot_band_widths(study, cfg, ls, w_region, w_profile):
