@@ -21,13 +21,13 @@ import numpy as np
 from .postprocess import FieldSnapshot, Peak
 
 __all__ = [
-    "REGULARISATION_REFERENCE_RATE",
+    "SOFTENING_CONTROL_REFERENCE_RATE",
     "SEPARATION_DAMAGE",
     "SEPARATION_FORCE",
     "Case",
     "CaseResult",
     "CaseSetup",
-    "fracture_regularisation",
+    "softening_control_overrides",
     "length_scale",
     "model_parameters",
     "separation_measures",
@@ -37,34 +37,34 @@ __all__ = [
 log = logging.getLogger("clot_fenicsx.studies")
 
 
-def fracture_regularisation() -> dict:
+def softening_control_overrides() -> dict:
     """The parameter overrides that let the solver continue past the force maximum
-    (``clot_fenicsx.parameters.FRACTURE_REGULARISATION``: viscous damage, residual stiffness;
+    (``clot_fenicsx.parameters.SOFTENING_CONTROL``: viscous damage, residual stiffness;
     not in the paper)."""
     from . import parameters
 
-    return dict(parameters.FRACTURE_REGULARISATION)
+    return dict(parameters.SOFTENING_CONTROL)
 
 
-#: Load-point speed (mm/s) for which FRACTURE_REGULARISATION's tau_d was chosen (the notched
+#: Load-point speed (mm/s) for which SOFTENING_CONTROL's tau_d was chosen (the notched
 #: strip of docs/parameters.md, "Loading past the peak force": 0.1 s at 0.5 mm/s).
-REGULARISATION_REFERENCE_RATE = 0.5
+SOFTENING_CONTROL_REFERENCE_RATE = 0.5
 
 
-def model_parameters(params, regularise: bool = True, rate: float | None = None):
-    """``params`` with :func:`fracture_regularisation` applied when ``regularise``; the
+def model_parameters(params, softening_control: bool = True, rate: float | None = None):
+    """``params`` with :func:`softening_control_overrides` applied when ``softening_control``; the
     paper's rate-independent law otherwise.
 
     With ``rate`` (load-point speed, mm/s) the damage relaxation time is scaled to the same
     load-point travel per relaxation time as the reference, tau_d = tau_d,ref x 0.5 mm/s / rate
     (0.05 mm): small against the time to the peak at every rate (the rule of
     docs/parameters.md), and the same lag in displacement for every rate of a rate study, so
-    that the regularisation does not bias the comparison between rates."""
-    reg = fracture_regularisation() if regularise else None
+    that the softening control does not bias the comparison between rates."""
+    reg = softening_control_overrides() if softening_control else None
     if not reg:
         return params
     if rate is not None and "tau_d" in reg and reg["tau_d"] > 0:
-        reg["tau_d"] = reg["tau_d"] * REGULARISATION_REFERENCE_RATE / rate
+        reg["tau_d"] = reg["tau_d"] * SOFTENING_CONTROL_REFERENCE_RATE / rate
     return params.with_overrides(reg)
 
 

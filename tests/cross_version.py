@@ -13,7 +13,7 @@ The record holds
 * ``terzaghi``: the errors of the Terzaghi column against the series solution (the numbers of
   ``tests/test_terzaghi.py``) and its reaction-force history;
 * ``notched_strip``: the force history of a quick coupled run of the 5 x 5 mm notched half strip
-  (10 x 10 cells, ``FRACTURE_REGULARISATION``), the first six steps of ``test_softening``'s run.
+  (10 x 10 cells, ``SOFTENING_CONTROL``), the first six steps of ``test_softening``'s run.
 
 Agreement of a quantity is normwise: max_k |a_k - b_k| / max(max_k |b_k|, floor) (so a curve
 passing through zero is compared at the scale of the curve). Required: 1e-8 for the material
@@ -102,10 +102,10 @@ def notched_strip_history(steps: int = 6) -> dict:
 
     from clot_fenicsx.boundary import Displacement
     from clot_fenicsx.constitutive import ClotModel
-    from clot_fenicsx.parameters import FRACTURE_REGULARISATION, preset
+    from clot_fenicsx.parameters import SOFTENING_CONTROL, preset
     from clot_fenicsx.simulation import CoupledProblem, Simulation, TimeStepping
 
-    params = preset("middle").with_overrides(FRACTURE_REGULARISATION)
+    params = preset("middle").with_overrides(SOFTENING_CONTROL)
     msh, tags, groups = notched_half_strip(MPI.COMM_SELF, W=5.0, H=5.0, notch=1.0, nx=10, ny=10)
     conditions = [Displacement("ligament", 1), Displacement("left", 0),
                   Displacement("top", 1, rate=0.5)]

@@ -1,5 +1,5 @@
 r"""Loading through the softening branch (docs/fracture.md): the quick plate with a hole
-(coarsest quick mesh, h_min = 0.3 mm, 4292 DOFs) with the fracture regularisation is loaded
+(coarsest quick mesh, h_min = 0.3 mm, 4292 DOFs) with the softening control is loaded
 past its force maximum to complete separation, without a solver failure. Before the cures
 of docs/fracture.md the same case stopped at 71 % of the peak (the residual jumped each time
 a point broke; the compaction barrier of damaged material was only C1 at J = 1; the chains
@@ -33,7 +33,7 @@ def test_quick_plate_separates(mpi_tmp_path):
     (force below 5 % of the peak and a band of d >= 0.95 d_cri from the hole to the outer
     edge), at the same load-point displacement on 1 and 2 ranks."""
     cfg = plate_hole.settings(True)
-    cfg["regularise"] = True
+    cfg["softening_control"] = True
     case = plate_hole._case("separation", "h_min = 0.3 mm", None, 0.3, cfg["cd"], cfg)
     case = dataclasses.replace(case, stop_drop=None, stop_at_separation=True, u_end=3.0,
                                max_cutbacks=12, every=0, snapshot_peak=False,
@@ -77,7 +77,7 @@ def test_quick_plate_separates(mpi_tmp_path):
 
 def _run(limit, out):
     cfg = plate_hole.settings(True)
-    cfg["regularise"] = True
+    cfg["softening_control"] = True
     case = plate_hole._case(f"dd_{limit:g}", "h_min = 0.3 mm", None, 0.3, cfg["cd"], cfg)
     case = dataclasses.replace(case, stop_drop=0.5, u_end=3.0, max_cutbacks=12, every=0,
                                petsc_options={"snes_max_it": 15}, damage_increment=limit)

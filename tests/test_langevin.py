@@ -167,7 +167,7 @@ def test_chain_force_identity(ufl_langevin):
 
 # -------------------------------------------------------------------- locking-free extension
 def test_chain_extension_is_c2_and_finite_beyond_locking():
-    """chain_entropy_extended (fracture regularisation, docs/fracture.md): the chain term
+    """chain_entropy_extended (softening control, docs/fracture.md): the chain term
     below x_ext, its Taylor polynomial above, C2 at x_ext, finite (and growing) beyond x = 1."""
     from clot_fenicsx.constitutive.langevin import chain_entropy_extended
 

@@ -211,7 +211,7 @@ def test_plot_several_curves(point, tmp_path):
 
 
 def test_viscous_damage_follows_its_law(point):
-    """With tau_d > 0 (the fracture regularisation) the point's damage obeys, step by step,
+    """With tau_d > 0 (the softening control) the point's damage obeys, step by step,
     d_{n+1} = d_n + dt/(tau_d + dt) <d_inf(Y_{n+1}) - d_n>, d_inf = d_cri (1 - exp(-b <Y - 1>)),
     and lags behind d_inf (the material point passes its time step to the law)."""
     from clot_fenicsx.material_point import run_uniaxial

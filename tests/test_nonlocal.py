@@ -85,7 +85,7 @@ def test_cosine_driving_force(problem):
     err = global_max(pb.mesh.comm, np.abs(ybar.values() - exact)) / (Y0 * factor)
     print(f"nonlocal, cosine: max relative error {err:.3e}")
     assert err < 5e-3, f"max |Ybar - exact| / amplitude = {err:.3e}"
-    # the amplitude is really reduced by the regularisation (not Ybar = Y)
+    # the amplitude is really reduced by the regularization (not Ybar = Y)
     assert global_max(pb.mesh.comm, ybar.values()) == pytest.approx(Y0 * factor, rel=5e-3)
     # u = 0 and p = 0: the mechanical fields are untouched by the nonlocal equation
     assert global_max(pb.mesh.comm, np.abs(p.values())) < 1e-14

@@ -62,7 +62,7 @@ TABLE_VALUES = {
     "swelling": "reference",
     "switch_stretch": "dry",
     "evolving_regularization": True,
-    # options and numerical regularisations not in the paper (docs/parameters.md)
+    # options and softening controls not in the paper (docs/parameters.md)
     "degrade_compaction": True,
     "tau_d": 0.0,
     "f_res": 0.0,

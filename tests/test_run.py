@@ -119,6 +119,8 @@ BAD_INPUTS = {
                         ["unknown section 'tme'", "did you mean 'time'"]),
     "unknown key": (STRIP, ["time.t_ed=3"], ["unknown key in [time] 't_ed'",
                                              "did you mean 't_end'"]),
+    "renamed key": (STRIP.replace("softening_control =", "regularise ="), [],
+                    ["'regularise'", "renamed 'softening_control'"]),
     "wrong type": (STRIP, ['time.dt="fast"'], ["[time] key 'dt'", "expected a number"]),
     "out of range": (STRIP, ["time.growth=0.5"], ["[time] key 'growth' = 0.5", ">= 1"]),
     "parameter out of range": (STRIP, ["model.parameters.n_fib=2.0"], ["[model]", "n_fib"]),

@@ -1,5 +1,5 @@
-r"""Loading past the peak force: the numerical regularisation of failure
-(``FRACTURE_REGULARISATION``: ``tau_d``, ``degrade_compaction``, ``f_res``; docs/parameters.md,
+r"""Loading past the peak force: the softening control
+(``SOFTENING_CONTROL``: ``tau_d``, ``degrade_compaction``, ``f_res``; docs/parameters.md,
 "Loading past the peak force").
 
 * the viscous (Duvaut-Lions) damage update d_n + dt/(tau_d + dt) <d_inf(Ybar) - d_n>: it
@@ -23,17 +23,17 @@ from mpi4py import MPI
 from clot_fenicsx.boundary import Displacement
 from clot_fenicsx.constitutive import ClotModel
 from clot_fenicsx.constitutive.damage import Damage
-from clot_fenicsx.parameters import FRACTURE_REGULARISATION, preset
+from clot_fenicsx.parameters import SOFTENING_CONTROL, preset
 from clot_fenicsx.simulation import CoupledProblem, Simulation, TimeStepping
 
 WORLD = MPI.COMM_WORLD
-REGULARISED = preset("middle").with_overrides(FRACTURE_REGULARISATION)
+CONTROLLED = preset("middle").with_overrides(SOFTENING_CONTROL)
 
 
 # --- viscous damage law (numpy) ------------------------------------------------------------------
 
 def test_viscous_damage_law():
-    p = REGULARISED
+    p = CONTROLLED
     Ybar = np.linspace(0.0, 60.0, 121)
     d_n = np.full_like(Ybar, 0.3)
     rate_independent = Damage.from_parameters(p.replace(tau_d=0.0))
@@ -90,11 +90,11 @@ class _Point:
 
 @pytest.fixture(scope="module")
 def point():
-    return _Point(REGULARISED)
+    return _Point(CONTROLLED)
 
 
 def test_broken_point(point):
-    p = REGULARISED
+    p = CONTROLLED
     d_broken = p.d_cri * (1.0 - 0.5 * p.f_res)  # f = f_res / 2
     # at rest: stress-free, no energy, no driving force
     W, Y, P = point(np.eye(3), d_broken)
@@ -137,7 +137,7 @@ def test_notched_strip_softens():
     msh, tags, groups = notched_half_strip(WORLD, W=5.0, H=5.0, notch=1.0, nx=10, ny=10)
     conditions = [Displacement("ligament", 1), Displacement("left", 0),
                   Displacement("top", 1, rate=0.5)]
-    pb = CoupledProblem(msh, tags, groups, ClotModel(REGULARISED), conditions, thickness=6.5,
+    pb = CoupledProblem(msh, tags, groups, ClotModel(CONTROLLED), conditions, thickness=6.5,
                         prefix="softening_")
     peak = {"F": 0.0}
 
@@ -168,7 +168,7 @@ def test_breaking_weight_is_c1_from_degraded_to_broken():
     """s(d) = 0 for f >= 2 f_res (the paper's degraded model), 1 for f <= f_res/2, monotone and
     C1 in between: no jump of the stress when a point breaks (a jump made the residual of the
     accepted state jump by a step-size independent amount, docs/fracture.md)."""
-    dmg = Damage.from_parameters(REGULARISED)
+    dmg = Damage.from_parameters(CONTROLLED)
     f_res, d_cri = dmg.f_res, dmg.d_cri
     f = np.geomspace(4.0 * f_res, f_res / 4.0, 4001)
     d = d_cri * (1.0 - f)
@@ -188,7 +188,7 @@ def test_compaction_barrier_is_c2_where_it_switches_on():
     non-negative, and still growing without bound towards J_cp."""
     from clot_fenicsx.constitutive.compaction import compaction_barrier
 
-    J_cp = REGULARISED.J_cp
+    J_cp = CONTROLLED.J_cp
     J_on = 0.5 * (1.0 + J_cp)
     J = np.linspace(J_cp + 1e-9, 1.5, 200001)
     X = compaction_barrier(J, J_cp)
@@ -206,7 +206,7 @@ def test_stress_is_continuous_through_breaking(point):
     """At a fixed stretch, the stress goes from the paper's degraded stress (f = 2 f_res) to the
     residual solid's (f = f_res/2) continuously in d: the largest change between neighbouring
     damage values shrinks with their spacing (a jump would not)."""
-    p = REGULARISED
+    p = CONTROLLED
     F = np.diag([1.6, 1.0 / 1.6, 1.0])
 
     def max_jump(n):

@@ -165,7 +165,7 @@ def load_rate(case: dict) -> float | None:
 
 
 def model_parameters_of(case: dict):
-    """The case's ClotParameters (preset, file, overrides, regularisation)."""
+    """The case's ClotParameters (preset, file, overrides, softening control)."""
     from ..cases import model_parameters
     from ..parameters import ClotParameters, ParameterError, preset
 
@@ -183,7 +183,7 @@ def model_parameters_of(case: dict):
             params = params.with_overrides(m["parameters"])
     except ParameterError as err:
         raise CaseFileError(f"[model] {err}") from None
-    return model_parameters(params, m["regularise"], load_rate(case))
+    return model_parameters(params, m["softening_control"], load_rate(case))
 
 
 def time_stepping_of(case: dict):

@@ -82,7 +82,9 @@ SECTIONS: dict[str, dict[str, Key]] = {
         "preset": Key("str", "middle", one_of("low", "middle", "high"), "fibrin content"),
         "file": Key("str", None, None, "a parameter TOML file (clot-fenicsx params --out)"),
         "parameters": Key("table", {}, None, "parameter overrides, name = value"),
-        "regularise": Key("bool", True, None, "numerical regularisation of failure"),
+        "softening_control": Key("bool", True, None,
+                                 "the softening control (tau_d, f_res; docs/parameters.md) "
+                                 "that lets runs continue past the force maximum"),
     },
     "time": {
         "t_end": Key("float", None, positive, "s, end of the time range (or stop.displacement)"),
@@ -210,9 +212,17 @@ def _coerce(kind: str, value, where: str):
     raise AssertionError(kind)
 
 
+#: keys of earlier versions of the format -> their present names
+RENAMED = {"regularise": "softening_control"}
+
+
 def _unknown(key: str, known, where: str) -> CaseFileError:
     close = difflib.get_close_matches(key, list(known), n=1)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
+    if RENAMED.get(key) in known:
+        close = [RENAMED[key]]
+        hint = f"; it was renamed {close[0]!r}"
+    else:
+        hint = f"; did you mean {close[0]!r}?" if close else ""
     return CaseFileError(f"unknown {where} {key!r}{hint} (known: {', '.join(sorted(known))})")
 
 

@@ -45,7 +45,7 @@ def register(subparsers) -> None:
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--paper-law", action="store_true",
                    help="the paper's rate-independent damage law, without the numerical "
-                   "regularisation of failure (FRACTURE_REGULARISATION) that lets the runs "
+                   "softening control (SOFTENING_CONTROL) that lets the runs "
                    "continue past the force maximum")
     p.add_argument("--rates", metavar="LIST", default=None,
                    help="sent-rates only: the loading rates to run, e.g. 1/3,1/40,1/200 (mm/s; "
@@ -107,7 +107,7 @@ def run(args) -> int:
         return report_input_error("demo", err, comm)
     try:
         summary = run_demo(args.name, quick=args.quick, out=out, comm=comm,
-                           plots=not args.no_plots, regularise=not args.paper_law, **options)
+                           plots=not args.no_plots, softening_control=not args.paper_law, **options)
     except (ValueError, FileNotFoundError) as err:
         if "combine" not in options:
             raise

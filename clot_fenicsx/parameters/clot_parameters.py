@@ -111,9 +111,9 @@ class ClotParameters:
         0.0004615, "λ_l^m", "MPa", "Lamé parameter of the blood cells",
         f"{TABLE}; MODEL-NOTES item 13", "cells", POSITIVE)
 
-    # ---- damage and non-local regularisation -----------------------------------------
+    # ---- damage and nonlocal regularization -----------------------------------------
     cd0_over_beta: float = _param(
-        0.0289, "c_d0/β_d", "mm²", "normalised initial regularisation parameter of Ȳ_eqv",
+        0.0289, "c_d0/β_d", "mm²", "normalised initial regularization parameter of Ȳ_eqv",
         f"{TABLE} (0.02 in the plate example, Sec. 4.1); MODEL-NOTES item 15", "damage",
         NON_NEGATIVE)
     h: float = _param(
@@ -191,19 +191,19 @@ class ClotParameters:
         "paper) or kept intact for J < 1, so that J_cp stays a barrier in damaged material",
         "equ:free_energy_solid_parts, equ:XI_lambda_cp; docs/parameters.md", "options", None)
 
-    # ---- numerical regularisation of failure (not in the paper; docs/parameters.md) ----
+    # ---- softening control (not in the paper; docs/parameters.md) ----
     tau_d: float = _param(
         0.0, "τ_d", "s",
-        "relaxation time of the viscous (Duvaut–Lions) damage regularisation "
+        "relaxation time of the viscous (Duvaut–Lions) damage law "
         "ḋ = ⟨d(Ȳ) − d⟩/τ_d; 0 = the paper's rate-independent law",
-        "not in the paper: numerical regularisation of snap-back (docs/parameters.md)",
-        "regularisation", NON_NEGATIVE)
+        "not in the paper: softening control of snap-back (docs/parameters.md)",
+        "softening_control", NON_NEGATIVE)
     f_res: float = _param(
         0.0, "f_res", "-",
         "residual stiffness: points with f = 1 − d/d_cri < f_res are broken (a crack) and keep "
         "only a soft solid of f_res × the intact moduli (and J > J_cp); 0 = off",
-        "not in the paper: numerical regularisation of full damage (docs/parameters.md)",
-        "regularisation", UNIT_RIGHT_OPEN)
+        "not in the paper: softening control of full damage (docs/parameters.md)",
+        "softening_control", UNIT_RIGHT_OPEN)
 
     # ---- validation ------------------------------------------------------------------
     def __post_init__(self) -> None:

@@ -115,7 +115,7 @@ class ParameterInfo:
     unit: str  #: unit in the mm-MPa-s system, "-" if dimensionless
     meaning: str  #: one-line description
     source: str  #: where the value comes from (table / text / MODEL-NOTES item)
-    #: constituents | fibrin | cells | damage | constants | options | regularisation | derived
+    #: constituents | fibrin | cells | damage | constants | options | softening_control | derived
     group: str
     allowed: Range | tuple[str, ...] | None = None  #: range or allowed strings
 

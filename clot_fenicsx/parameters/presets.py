@@ -1,5 +1,5 @@
 """The named parameter sets of the paper (low / middle / high fibrin content) and the
-overrides of the numerical failure regularisation used by the fracture demos."""
+overrides of the numerical softening control used by the fracture demos."""
 
 import types
 from collections.abc import Mapping
@@ -7,13 +7,13 @@ from collections.abc import Mapping
 from .clot_parameters import ClotParameters
 from .info import PRESET_KEY, ParameterError
 
-__all__ = ["DEFAULT_PRESET", "FRACTURE_REGULARISATION", "PRESETS", "PRESET_KEY",
+__all__ = ["DEFAULT_PRESET", "SOFTENING_CONTROL", "PRESETS", "PRESET_KEY",
            "PRESET_NAMES", "preset"]
 
-#: Overrides that switch on the numerical regularisation of failure for fracture runs past
+#: Overrides that switch on the softening control for fracture runs past
 #: the peak force (docs/parameters.md, "Loading past the peak force"):
-#: ``preset("middle").with_overrides(FRACTURE_REGULARISATION)``.
-FRACTURE_REGULARISATION = {"tau_d": 0.1, "degrade_compaction": False, "f_res": 3e-3}
+#: ``preset("middle").with_overrides(SOFTENING_CONTROL)``.
+SOFTENING_CONTROL = {"tau_d": 0.1, "degrade_compaction": False, "f_res": 3e-3}
 
 #: Name of the preset that equals ``ClotParameters()``.
 DEFAULT_PRESET = "middle"

@@ -31,7 +31,7 @@ DEMOS: dict[str, tuple[str, str, str, str]] = {
 
 
 def demo_function(name: str):
-    """The function ``f(quick=False, out=..., comm=None, plots=True, regularise=True) ->
+    """The function ``f(quick=False, out=..., comm=None, plots=True, softening_control=True) ->
     summary`` of a demo."""
     try:
         module, func, _, _ = DEMOS[name]
@@ -41,13 +41,13 @@ def demo_function(name: str):
 
 
 def run_demo(name: str, quick: bool = False, out=None, comm=None, plots: bool = True,
-             regularise: bool = True, **options) -> dict:
+             softening_control: bool = True, **options) -> dict:
     """Run demo ``name`` (default output folder ``results/NAME``); returns its summary.
 
-    ``regularise``: use the numerical regularisation of failure of the package
-    (``clot_fenicsx.parameters.FRACTURE_REGULARISATION``, when it exists) so that the runs can
+    ``softening_control``: use the softening control of the package
+    (``clot_fenicsx.parameters.SOFTENING_CONTROL``, when it exists) so that the runs can
     continue past the force maximum; False: the paper's rate-independent damage law.
     ``options``: demo-specific keywords (``sent-rates``: ``rates``, see
     :func:`clot_fenicsx.studies.sent.select_rates`)."""
     return demo_function(name)(quick=quick, out=out or f"results/{name}", comm=comm, plots=plots,
-                               regularise=regularise, **options)
+                               softening_control=softening_control, **options)

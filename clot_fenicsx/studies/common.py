@@ -40,9 +40,9 @@ from ..cases import (
     Case,
     CaseResult,
     CaseSetup,
-    fracture_regularisation,
     length_scale,
     model_parameters,
+    softening_control_overrides,
 )
 from ..driver import _sanitize, run_case
 from ..io import jsonable
@@ -55,7 +55,7 @@ __all__ = [
     "CaseSetup",
     "Claim",
     "Study",
-    "fracture_regularisation",
+    "softening_control_overrides",
     "length_scale",
     "load_results",
     "model_parameters",
@@ -178,14 +178,14 @@ class Study:
     """Output folder, figures, claims, summary.json and report.md of one demo."""
 
     def __init__(self, name: str, title: str, out, quick: bool, comm=None,
-                 figures_paper: str = "", regularise: bool = True):
+                 figures_paper: str = "", softening_control: bool = True):
         self.name = name
         self.title = title
         self.out = Path(out)
         self.quick = quick
         self.comm = comm or MPI.COMM_WORLD
         self.figures_paper = figures_paper
-        self.regularisation = fracture_regularisation() if regularise else None
+        self.softening_control = softening_control_overrides() if softening_control else None
         self.t0 = time.perf_counter()
         self.cpu0 = time.process_time()
         self.results: list[CaseResult] = []
@@ -227,10 +227,10 @@ class Study:
         if summary["demo"] != self.name or summary["quick"] != self.quick:
             raise ValueError(f"{folder} holds demo {summary['demo']!r} (quick = "
                              f"{summary['quick']}), not {self.name!r} (quick = {self.quick})")
-        if summary.get("fracture_regularisation") != self.regularisation:
-            raise ValueError(f"{folder} was run with fracture regularisation "
-                             f"{summary.get('fracture_regularisation')}, this study with "
-                             f"{self.regularisation}")
+        if summary.get("softening_control") != self.softening_control:
+            raise ValueError(f"{folder} was run with softening control "
+                             f"{summary.get('softening_control')}, this study with "
+                             f"{self.softening_control}")
         known = {r.name for r in self.results}
         twice = [r.name for r in results if r.name in known]
         if twice:
@@ -272,7 +272,7 @@ class Study:
             "paper_figures": self.figures_paper,
             "quick": self.quick,
             "ranks": self.comm.size,
-            "fracture_regularisation": self.regularisation,
+            "softening_control": self.softening_control,
             "wall_time_s": round(wall + sum(x["wall_time_s"] for x in self.sources), 1),
             "cpu_time_s": round(cpu + sum(x["cpu_time_s"] for x in self.sources), 1),
             "cases": {r.name: r.summary() for r in self.results},

@@ -77,7 +77,7 @@ def _case(name, label, ratio, cfg, evolving=True, levels=(), initial=False):
     params = preset("low").replace(evolving_regularization=evolving)
     if cfg["cd"] is not None:
         params = params.replace(cd0_over_beta=cfg["cd"])
-    params = model_parameters(params, cfg.get("regularise", True), SHEAR_RATE)
+    params = model_parameters(params, cfg.get("softening_control", True), SHEAR_RATE)
     return Case(name=name, label=label, specimen=_specimen(cfg), params=params,
                 setup=_setup_for(ratio), rate=SHEAR_RATE, u_end=cfg["u_end"], du=cfg["du"],
                 du_max=cfg["du_max"], stop_drop=cfg["stop_drop"], snapshots=tuple(levels),
@@ -125,12 +125,13 @@ def _tensile_peak(r):
 # --------------------------------------------------------------------------- mixed mode
 
 def run_mixed_mode(quick: bool = False, out="results/mixed-mode", comm=None,
-                   plots: bool = True, regularise: bool = True) -> dict:
+                   plots: bool = True, softening_control: bool = True) -> dict:
     """u_y/u_x = 0.5, 0.75, 1.0 (Figs. 24-27); returns the summary (every rank)."""
     cfg = settings(quick)
-    cfg["regularise"] = regularise
+    cfg["softening_control"] = softening_control
     study = Study("mixed-mode", "Double-edge cracked specimen under tension and shear", out,
-                  quick, comm, figures_paper="Figs. 24-27 (Sec. 4.4)", regularise=regularise)
+                  quick, comm, figures_paper="Figs. 24-27 (Sec. 4.4)",
+                  softening_control=softening_control)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
     levels = tuple(np.round(np.linspace(0.0, cfg["u_end"], 6)[1:], 3))
     results = []
@@ -244,12 +245,12 @@ def _mixed_figures(study, results, r75):
 # --------------------------------------------------------------------------- regularization
 
 def run_regularization(quick: bool = False, out="results/regularization", comm=None,
-                       plots: bool = True, regularise: bool = True) -> dict:
+                       plots: bool = True, softening_control: bool = True) -> dict:
     """Constant vs evolving c_d at u_y/u_x = 0.5 (Fig. 28); returns the summary."""
     cfg = settings(quick)
-    cfg["regularise"] = regularise
+    cfg["softening_control"] = softening_control
     study = Study("regularization", "Constant vs evolving regularization parameter", out, quick,
-                  comm, figures_paper="Fig. 28 (Sec. 4.4)", regularise=regularise)
+                  comm, figures_paper="Fig. 28 (Sec. 4.4)", softening_control=softening_control)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
     levels = tuple(np.round(np.linspace(0.0, cfg["u_end"], 11)[1:], 3))
     cases = {}

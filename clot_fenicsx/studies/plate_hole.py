@@ -100,7 +100,7 @@ def _case(name, label, mesh_key, h, cd, cfg):
     from ..parameters import preset
 
     params = preset("middle").replace(b_S=B_S, cd0_over_beta=cd)
-    params = model_parameters(params, cfg.get("regularise", True), RATE)
+    params = model_parameters(params, cfg.get("softening_control", True), RATE)
     spec = _specimen(mesh_key if not cfg["mesh"] else h, cfg)
     return Case(name=name, label=label, specimen=spec, params=params, setup=_setup,
                 rate=RATE, u_end=cfg["u_end"], du=cfg["du"], du_max=cfg["du_max"],
@@ -135,12 +135,13 @@ def measure_band(result, threshold: float = 0.5) -> dict:
 
 
 def run(quick: bool = False, out="results/plate-hole", comm=None, plots: bool = True,
-        regularise: bool = True) -> dict:
+        softening_control: bool = True) -> dict:
     """Run the plate-with-hole demo; returns the summary dict (every rank)."""
     cfg = settings(quick)
-    cfg["regularise"] = regularise
+    cfg["softening_control"] = softening_control
     study = Study("plate-hole", "Plate with a central hole: mesh objectivity and c_d0/beta_d",
-                  out, quick, comm, figures_paper="Figs. 10-12 (Sec. 4.1)", regularise=regularise)
+                  out, quick, comm, figures_paper="Figs. 10-12 (Sec. 4.1)",
+                  softening_control=softening_control)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
     ladder, cd_results = _run_cases(study, cfg)
     bands = {r.name: measure_band(r) for r in ladder + cd_results}

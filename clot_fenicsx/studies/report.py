@@ -23,17 +23,17 @@ def markdown_report(study, summary: dict) -> str:
         lines += ["Combined from finished runs (times above are their sums): " + "; ".join(
             f"`{x['folder']}` ({', '.join(x['cases'])}: {x['ranks']} rank(s), "
             f"{x['wall_time_s']:.0f} s)" for x in study.sources) + ".", ""]
-    if study.regularisation:
-        lines += ["Failure is regularised numerically so that the runs can continue past the "
-                  f"force maximum (not in the paper): `{study.regularisation}` "
-                  "(`clot_fenicsx.parameters.FRACTURE_REGULARISATION`, see "
+    if study.softening_control:
+        lines += ["Softening control (not in the paper) lets the runs continue past the "
+                  f"force maximum: `{study.softening_control}` "
+                  "(`clot_fenicsx.parameters.SOFTENING_CONTROL`, see "
                   "docs/parameters.md), with tau_d scaled to 0.05 mm of load-point travel "
                   "(tau_d = 0.1 s x 0.5 mm/s / rate; the value of every case is in "
                   "summary.json); `--paper-law` runs the paper's rate-independent law "
                   "instead.", ""]
     else:
         lines += ["Damage law: the paper's rate-independent law (no numerical "
-                  "regularisation of failure).", ""]
+                  "softening control).", ""]
     for title, text in study.sections:
         lines += [f"## {title}", "", text.strip(), ""]
     lines += ["## Cases", "",

@@ -122,7 +122,7 @@ def _case(name, label, preset_name, rate, cfg, u_end, stop_drop, levels):
     params = preset(preset_name)
     if cfg["cd"] is not None:
         params = params.replace(cd0_over_beta=cfg["cd"])
-    params = model_parameters(params, cfg.get("regularise", True), rate)
+    params = model_parameters(params, cfg.get("softening_control", True), rate)
     return Case(name=name, label=label, specimen=_specimen(cfg), params=params,
                 setup=_setup_for(rate, u_end), rate=rate, u_end=u_end, du=cfg["du"],
                 du_max=cfg["du_max"], stop_drop=stop_drop, snapshots=levels,
@@ -185,12 +185,13 @@ def _pin_window(snapshot, result, half=6.0):
 # --------------------------------------------------------------------------- fibrin
 
 def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
-               plots: bool = True, regularise: bool = True) -> dict:
+               plots: bool = True, softening_control: bool = True) -> dict:
     """Three fibrin contents at 10 mm/min (Figs. 14-18); returns the summary (every rank)."""
     cfg = settings(quick)
-    cfg["regularise"] = regularise
+    cfg["softening_control"] = softening_control
     study = Study("sent-fibrin", "Single-edge cracked specimens with three fibrin contents",
-                  out, quick, comm, figures_paper="Figs. 14-18 (Sec. 4.2)", regularise=regularise)
+                  out, quick, comm, figures_paper="Figs. 14-18 (Sec. 4.2)",
+                  softening_control=softening_control)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
     results = {}
     for name, n_fib in FIBRIN:
@@ -296,16 +297,16 @@ def _fibrin_figures(study, order, low):
 # --------------------------------------------------------------------------- rates
 
 def run_rates(quick: bool = False, out="results/sent-rates", comm=None, plots: bool = True,
-              regularise: bool = True, rates=None, combine=None) -> dict:
+              softening_control: bool = True, rates=None, combine=None) -> dict:
     """Middle fibrin at six loading rates (Fig. 19); returns the summary (every rank).
 
     ``rates``: a subset (see :func:`select_rates`). ``combine``: output folders of finished
     ``sent-rates`` runs (e.g. of subsets run as separate jobs) whose cases are analysed
-    together instead of running any case (``quick`` and ``regularise`` must match them)."""
+    together instead of running any case (``quick`` and ``softening_control`` must match them)."""
     cfg = settings(quick)
-    cfg["regularise"] = regularise
+    cfg["softening_control"] = softening_control
     study = Study("sent-rates", "Single-edge cracked specimen at six loading rates", out, quick,
-                  comm, figures_paper="Fig. 19 (and 20-22)", regularise=regularise)
+                  comm, figures_paper="Fig. 19 (and 20-22)", softening_control=softening_control)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
     if combine:
         if rates is not None:
