@@ -67,7 +67,7 @@ def switches_reference(p, F):
 def printed_cauchy(p, F, Cv_inv, lam_fm, d):
     """T_E = T_eq^fib + T_neq^fib + T_eq^m as printed: equ:effective_solid_stress_eq,
     equ:effective_solid_stress_neq and equ:Cauchy_effective_PG_comp, with the readings of
-    MODEL-NOTES items 1 (rho_0S^S throughout), 2 (zero-stress coefficient with
+    docs/model.md readings 1 (rho_0S^S throughout), 2 (zero-stress coefficient with
     Lambda_0 = n_0S^(-1/3)/lambda_fm), 3 (lambda_sw at n_0S), 5 (H_TCA), 13 (cells literal)."""
     Id = np.eye(3)
     n0S, sqn = p.n_0S, math.sqrt(p.n_monomer)
@@ -78,7 +78,7 @@ def printed_cauchy(p, F, Cv_inv, lam_fm, d):
     Je = math.sqrt(np.linalg.det(Be))
     J_cp_e = n0S * math.sqrt(np.linalg.det(Cv_inv))  # n_0S / J_v
     lam_sw = n0S ** (-1.0 / 3.0)
-    H_TCA, H_TC, _ = switches_reference(p, F)  # MODEL-NOTES items 4, 5, 9, 17
+    H_TCA, H_TC, _ = switches_reference(p, F)  # docs/model.md readings 4, 5, 9, 17
     f_fib = 1.0 - H_TC * d / p.d_cri
     f_m = 1.0 - d / p.d_cri
     Lam = lam_sw * math.sqrt(I1 / 3.0) / lam_fm  # equ:decomposition_stretch_specific
@@ -106,7 +106,7 @@ def printed_cauchy(p, F, Cv_inv, lam_fm, d):
 
 
 def permeability_printed(p, n_F):
-    """equ:permeability with eta_F in MPa s (MODEL-NOTES item 11): k in mm^2/(MPa s)."""
+    """equ:permeability with eta_F in MPa s (docs/model.md reading 11): k in mm^2/(MPa s)."""
     n_S = 1.0 - n_F
     n_m = 1.0 - p.n_fib
     D_eqv = 2.0 / (1.0 / ((p.n_fib * n_S) ** (-1.0 / 3.0) * p.D_fib)
@@ -214,7 +214,7 @@ def rel_err(a, b):
 # ------------------------------------------------------------------ reference state
 def test_reference_state_is_stress_free(each_preset):
     """F = I, p = 0, lambda_fm = 1, Be = I, d = 0: no stress, no energy, no driving forces
-    (the zero-stress terms of MODEL-NOTES item 2 cancel the entropic stress exactly)."""
+    (the zero-stress terms of docs/model.md reading 2 cancel the entropic stress exactly)."""
     ev = each_preset
     v = ev(np.eye(3))
     scale = ev.params.mu_fib
@@ -224,7 +224,7 @@ def test_reference_state_is_stress_free(each_preset):
 
 
 def test_reference_state_stress_free_current_swelling(current_swelling):
-    """The 'current' swelling option (MODEL-NOTES item 3) keeps F = I stress-free too."""
+    """The 'current' swelling option (docs/model.md reading 3) keeps F = I stress-free too."""
     v = current_swelling(np.eye(3))
     assert np.max(np.abs(v["T"])) < 1e-10 * current_swelling.params.mu_fib
 
@@ -343,7 +343,7 @@ def test_damage_driving_force(middle):
 
 
 def test_damage_law_numpy():
-    """d(Ybar) = max(d_n, d_cri (1 - exp(-b <Ybar - 1>))) (equ:dam_model, MODEL-NOTES 8) and
+    """d(Ybar) = max(d_n, d_cri (1 - exp(-b <Ybar - 1>))) (equ:dam_model, reading 8) and
     the interaction function t(0) = 1, t(1) = t_min (equ:transient_nonlocal_function)."""
     from clot_fenicsx.constitutive import Damage
 
@@ -365,7 +365,7 @@ def test_damage_law_numpy():
 # ------------------------------------------------------------------ permeability
 @pytest.mark.parametrize("name, expected", [("low", 22.1), ("middle", 13.4), ("high", 9.4)])
 def test_reference_permeability(name, expected):
-    """k at n_F = 1 - n_0S: ~22.1, 13.4, 9.4 mm^2/(MPa s) (MODEL-NOTES item 11), from an
+    """k at n_F = 1 - n_0S: ~22.1, 13.4, 9.4 mm^2/(MPa s) (docs/model.md reading 11), from an
     independent transcription of equ:permeability; the model's numpy path agrees."""
     from clot_fenicsx.constitutive import Permeability
 
@@ -394,7 +394,7 @@ def test_fibres_never_compressed_in_dry_reading():
     """With Lambda_0 = lambda_sw sqrt(I1/3) (switch_stretch = 'dry', the former default) and
     lambda_sw at n_0S, Lambda_0^2 = n_0S^(-2/3) I1/3 >= (J/n_0S)^(2/3) > 1 for every
     admissible J > J_cp = n_0S (I1/3 >= J^(2/3)): H = H_TC = H_TCA = 1 always, so R_TC,
-    Lambda_cri and hbar_TC have no effect (MODEL-NOTES items 4, 5, 9, 17); they act only
+    Lambda_cri and hbar_TC have no effect (docs/model.md readings 4, 5, 9, 17); they act only
     with swelling = 'current' (see test_return_map) or another reading (test_compression)."""
     from clot_fenicsx.constitutive import FibrinNetwork
 

@@ -1,7 +1,7 @@
 """Tests of clot_fenicsx.parameters and the ``params`` CLI command.
 
 Expected values are typed in from the paper (table:parameter_whole_blood_clot, text of
-Sec. 3) and MODEL-NOTES.md, not taken from the code. Cheap and MPI-safe: every file is
+Sec. 3) and docs/model.md, not taken from the code. Cheap and MPI-safe: every file is
 written to pytest's per-process ``tmp_path``.
 """
 
@@ -110,7 +110,7 @@ def test_derived_values(name):
     assert p.E_fm_bar == pytest.approx(7.9704, rel=1e-12)
     assert p.n_m == pytest.approx(1.0 - N_FIB[name], rel=1e-14)
     assert p.lambda_sw0 == pytest.approx(0.526 ** (-1 / 3), rel=1e-14)
-    assert p.lambda_sw0 == pytest.approx(1.2388, abs=1e-4)  # MODEL-NOTES item 4: 1.239
+    assert p.lambda_sw0 == pytest.approx(1.2388, abs=1e-4)  # docs/model.md reading 4: 1.239
 
 
 def test_default_is_middle_and_presets_differ_only_in_n_fib():
@@ -122,7 +122,7 @@ def test_default_is_middle_and_presets_differ_only_in_n_fib():
 
 @pytest.mark.parametrize("name, k_expected", [("low", 22.1), ("middle", 13.4), ("high", 9.4)])
 def test_units_reproduce_reference_permeability(name, k_expected):
-    """MODEL-NOTES item 11: k(n_F = 1 - n_0S) in mm²/(MPa·s) from equ:permeability.
+    """docs/model.md reading 11: k(n_F = 1 - n_0S) in mm²/(MPa·s) from equ:permeability.
 
     Checks the units of eta_F (MPa·s) and of the diameters (mm) together.
     """
@@ -270,8 +270,8 @@ def test_fields_table_documents_every_parameter():
     for r in rows:
         assert r.name in text
     assert "7.9704" in text
-    assert PARAMETER_INFO["H_fm"].unit == "MPa·s"  # MODEL-NOTES item 10
-    assert PARAMETER_INFO["eta_F"].unit == "MPa·s"  # MODEL-NOTES item 11
+    assert PARAMETER_INFO["H_fm"].unit == "MPa·s"  # docs/model.md reading 10
+    assert PARAMETER_INFO["eta_F"].unit == "MPa·s"  # docs/model.md reading 11
 
 
 def test_docs_list_every_parameter():

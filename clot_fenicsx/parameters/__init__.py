@@ -3,7 +3,7 @@
 One immutable, validated parameter set, :class:`ClotParameters`, holds every parameter of
 the paper (``paper/clot_fracture_model.tex``: the parameter list at the end of Section 3,
 table ``table:parameter_whole_blood_clot`` in Section 4, and the constants fixed in the
-text), plus the two modelling options of ``MODEL-NOTES.md`` and two softening controls
+text), plus the two modelling options of docs/model.md and two softening controls
 of failure (``tau_d``, ``f_res``; not in the paper, see ``docs/parameters.md``).
 
 Units are **mm, MPa, s** throughout, hence forces in N, energies per volume in MPa and

@@ -97,7 +97,7 @@ class ClotParameters:
         f"{TABLE}", "fibrin", POSITIVE)
     H_fm: float = _param(
         0.01, "H_fm", "MPa·s", "viscosity of the fibrin monomer stretch λ_fm evolution",
-        f"{TABLE} (printed '-'); unit MPa·s per MODEL-NOTES item 10", "fibrin", POSITIVE)
+        f"{TABLE} (printed '-'); unit MPa·s per docs/model.md reading 10", "fibrin", POSITIVE)
     J_cp: float = _param(
         0.526, "J_cp", "-", "volume ratio J_S at the compaction point (J_cp := n_0S)",
         f"{TABLE}; text after equ:free_energy_component_physical_chain_eq", "fibrin",
@@ -106,19 +106,19 @@ class ClotParameters:
     # ---- blood cells -----------------------------------------------------------------
     mu_m: float = _param(
         0.0003077, "μ^m", "MPa", "shear modulus of the blood cells",
-        f"{TABLE}; MODEL-NOTES item 13", "cells", POSITIVE)
+        f"{TABLE}; docs/model.md reading 13", "cells", POSITIVE)
     lambda_m: float = _param(
         0.0004615, "λ_l^m", "MPa", "Lamé parameter of the blood cells",
-        f"{TABLE}; MODEL-NOTES item 13", "cells", POSITIVE)
+        f"{TABLE}; docs/model.md reading 13", "cells", POSITIVE)
 
     # ---- damage and nonlocal regularization -----------------------------------------
     cd0_over_beta: float = _param(
         0.0289, "c_d0/β_d", "mm²", "normalised initial regularization parameter of Ȳ_eqv",
-        f"{TABLE} (0.02 in the plate example, Sec. 4.1); MODEL-NOTES item 15", "damage",
+        f"{TABLE} (0.02 in the plate example, Sec. 4.1); docs/model.md reading 15", "damage",
         NON_NEGATIVE)
     h: float = _param(
         1e-10, "h", "-", "coupling modulus between local and non-local driving force",
-        f"{TABLE}; MODEL-NOTES item 15", "damage", POSITIVE)
+        f"{TABLE}; docs/model.md reading 15", "damage", POSITIVE)
     d_cri: float = _param(
         0.8, "d_cri", "-", "critical damage value (d̃ = d/d_cri)",
         f"{TABLE}", "damage", OPEN_UNIT)
@@ -127,10 +127,10 @@ class ClotParameters:
         f"{TABLE} (2.5 in the plate example, Sec. 4.1)", "damage", POSITIVE)
     Y0_fib: float = _param(
         0.0020, "Y_0^fib", "MPa", "initial damage resistance of the fibrin fibres",
-        f"{TABLE}; MODEL-NOTES item 7", "damage", POSITIVE)
+        f"{TABLE}; docs/model.md reading 7", "damage", POSITIVE)
     Y0_m: float = _param(
         0.00025, "Y_0^m", "MPa", "initial damage resistance of the blood cells",
-        f"{TABLE}; MODEL-NOTES item 7", "damage", POSITIVE)
+        f"{TABLE}; docs/model.md reading 7", "damage", POSITIVE)
     varpi: float = _param(
         0.2, "ϖ", "-", "weight of the blood-cell contribution to Y_eqv",
         f"{TABLE}; equ:equivalent_driving_force", "damage", NON_NEGATIVE)
@@ -139,15 +139,15 @@ class ClotParameters:
         f"{TABLE}; equ:equivalent_driving_force", "damage", ANY)
     hbar_TC: float = _param(
         0.0, "ħ_TC^fib", "-", "damage switch H_TC^fib of compressed fibrin (Λ_0 < 1)",
-        f"{TABLE}; MODEL-NOTES item 9", "damage", CLOSED_UNIT)
+        f"{TABLE}; docs/model.md reading 9", "damage", CLOSED_UNIT)
 
     # ---- constants fixed in the text -------------------------------------------------
     Lambda_cri: float = _param(
         0.605, "Λ_cri^fib", "-", "compression-buckling switch of fibrin fibres (H_TCA)",
-        "Fig. 6 caption; MODEL-NOTES items 4, 5", "constants", OPEN_UNIT)
+        "Fig. 6 caption; docs/model.md readings 4, 5", "constants", OPEN_UNIT)
     R_TC: float = _param(
         0.174, "R_TC", "-", "buckling / compression stiffness ratio (H_TCA = R_TC)",
-        "Fig. 6 caption; MODEL-NOTES item 5", "constants", UNIT_LEFT_OPEN)
+        "Fig. 6 caption; docs/model.md reading 5", "constants", UNIT_LEFT_OPEN)
     t_min: float = _param(
         0.005, "t_min", "-", "minimum of the interaction evolution function t(d̃)",
         "Fig. 3 caption; equ:modified_Sigmoid_1_sim_sym", "constants", UNIT_LEFT_OPEN)
@@ -156,7 +156,7 @@ class ClotParameters:
         "Fig. 3 caption; equ:modified_Sigmoid_1_sim_sym", "constants", POSITIVE)
     eta_F: float = _param(
         8.9e-10, "η^F", "MPa·s", "dynamic viscosity of the fluid",
-        "text after equ:permeability (printed 'MPa'); unit per MODEL-NOTES item 11",
+        "text after equ:permeability (printed 'MPa'); unit per docs/model.md reading 11",
         "constants", POSITIVE)
     D_fib: float = _param(
         500e-6, "D_fib", "mm", "diameter of a fibrin fibre (500 nm)",
@@ -170,7 +170,7 @@ class ClotParameters:
         "reference", "λ_sw", "-",
         "λ_sw = (n^S)^(-1/3) at n_0S ('reference', energy-consistent) "
         "or at the current n^S = n_0S/J ('current')",
-        "MODEL-NOTES item 3", "options", SWELLING_CHOICES)
+        "docs/model.md reading 3", "options", SWELLING_CHOICES)
     switch_stretch: str = _param(
         "dry", "Λ_0 (switches)", "-",
         "fibre stretch of the compression switches H, H_TC, H_TCA: 'as_formed' = 8-chain "
@@ -178,7 +178,7 @@ class ClotParameters:
         "from the dry length (never < 1 with swelling = 'reference'); 'principal' = affine "
         "fibres along the principal stretches (compressed when none exceeds 1, buckled below "
         "Λ_cri)",
-        "equ:stretch_fibrin; Fig. 6; MODEL-NOTES items 4, 9, 17; docs/model.md", "options",
+        "equ:stretch_fibrin; Fig. 6; docs/model.md readings 4, 9, 17; docs/model.md", "options",
         SWITCH_STRETCH_CHOICES)
     evolving_regularization: bool = _param(
         True, "c_d", "-",
@@ -222,12 +222,14 @@ class ClotParameters:
 
     @property
     def n_m(self) -> float:
-        """n^m = 1 − n^fib, volume fraction of blood cells in the solid [-] (MODEL-NOTES 13)."""
+        """n^m = 1 − n^fib, volume fraction of blood cells in the solid [-] (docs/model.md
+        reading 13)."""
         return 1.0 - self.n_fib
 
     @property
     def lambda_sw0(self) -> float:
-        """λ_sw0 = n_0S^(−1/3), swelling stretch at the reference state [-] (MODEL-NOTES 3)."""
+        """λ_sw0 = n_0S^(−1/3), swelling stretch at the reference state [-] (docs/model.md
+        reading 3)."""
         return self.n_0S ** (-1.0 / 3.0)
 
     # ---- construction and variation --------------------------------------------------
@@ -370,10 +372,10 @@ _DERIVED_INFO: dict[str, ParameterInfo] = {
         f"{TABLE} (Ē_fm/(n μ^fib) = 3)", "derived"),
     "n_m": ParameterInfo(
         "n^m", "-", "volume fraction of blood cells in the solid, 1 − n_fib",
-        "MODEL-NOTES item 13", "derived"),
+        "docs/model.md reading 13", "derived"),
     "lambda_sw0": ParameterInfo(
         "λ_sw0", "-", "swelling stretch at the reference state, n_0S^(−1/3)",
-        "equ:swelling_stretch; MODEL-NOTES items 3, 4", "derived"),
+        "equ:swelling_stretch; docs/model.md readings 3, 4", "derived"),
 }
 
 #: Names of the derived, read-only properties (not settable, not written to TOML).

@@ -30,12 +30,12 @@ __all__ = [
 #: Tolerance of the consistency check J_cp = n_0S (relative to max(1, |n_0S|)).
 J_CP_TOLERANCE = 1e-12
 
-#: Allowed values of the ``swelling`` option (MODEL-NOTES item 3).
+#: Allowed values of the ``swelling`` option (docs/model.md reading 3).
 SWELLING_CHOICES = ("reference", "current")
 
 #: Allowed values of the ``switch_stretch`` option: the fibre stretch Lambda_0 that the
-#: compression switches H, H_TC^fib and H_TCA compare with 1 and Lambda_cri (MODEL-NOTES
-#: items 4, 9, 17; docs/model.md, "Compression").
+#: compression switches H, H_TC^fib and H_TCA compare with 1 and Lambda_cri (docs/model.md
+#: readings 4, 9, 17 and "Compression").
 SWITCH_STRETCH_CHOICES = ("as_formed", "dry", "principal")
 
 #: Reserved key of dicts / TOML files that selects the base preset.
@@ -114,7 +114,7 @@ class ParameterInfo:
     symbol: str  #: symbol in the paper (unicode)
     unit: str  #: unit in the mm-MPa-s system, "-" if dimensionless
     meaning: str  #: one-line description
-    source: str  #: where the value comes from (table / text / MODEL-NOTES item)
+    source: str  #: where the value comes from (table / text / docs/model.md reading)
     #: constituents | fibrin | cells | damage | constants | options | softening_control | derived
     group: str
     allowed: Range | tuple[str, ...] | None = None  #: range or allowed strings
