@@ -1,0 +1,359 @@
+r"""The clot's solid free energy, composed from one module per energy term, and every
+derived quantity by automatic differentiation (``ufl.variable``/``ufl.diff``).
+
+Total effective energy per unit reference mixture volume (W = rho_0S^S psi^S):
+
+    W = n^fib f^fib H_TCA (W_eq0^fib + W_neq0^fib + W_fm0) + n^m f^m W_eq0^m
+
+``degrade_compaction`` (default true, the paper) degrades the whole energy with f. If false,
+the compression branches (J < 1) of the compaction terms lambda_cp xi(J) (fibrin, cells) and
+lambda_cp^e xi^e(Je) (fibrin, non-equilibrium) are kept intact,
+W^i = n^i [f^i W_0^i + (1 - f^i) X^i] with X^i = lambda_cp xi(J) for J < 1 and 0 otherwise
+(C1 at J = 1; swelling meets the paper's degraded model): broken fibres and
+cells do not make the solid constituents compressible, so the compaction point J_cp stays
+a barrier in damaged material (with f -> 0 the paper's barrier vanishes, and a Newton iterate
+crosses it: the stress of xi is finite again below J_cp, only the energy is NaN). X does
+not drive damage (Y^i lacks its contribution), and intact points (f = 1) are unchanged.
+
+With ``f_res`` > 0, damaged points hand their energy over to a residual solid
+(``residual_energy``): a neo-Hookean solid with f_res times the intact initial moduli (its
+tangent never vanishes, so an opened crack keeps the Jacobian regular), plus the intact
+equilibrium compaction barriers,
+
+    W = (1 - s) W_paper + s W_res,   s = ``breaking_weight``(d) in [0, 1],
+
+s = 0 while f^fib >= 2 f_res, 1 once f^fib <= f_res/2 (*broken*), C1 in between, so that the
+stress is a smooth function of d (hence of the Newton unknowns, d being implicit in Ybar);
+mu_0 = n^fib n_0S mu^fib + n^m mu^m and lambda_0 = n^fib lambda_l^fib + n^m lambda_l^m
+(of the order of the intact initial moduli). At points broken in the *committed* state
+(``MaterialState.d_switch``, fixed during a Newton solve) the fibrin and cell energies are
+evaluated at the undeformed invariants (I1 = I1e = 3, J = Je = 1) and multiplied by 0, so
+that the 8-chain locking singularity of a fully opened crack is never evaluated
+(docs/fracture.md).
+
+The nonlocal energy (equ:free_energy_nonlocal) is proportional to h = 1e-10 and its stress
+contribution (equ:nonlocal_stress_specific) is dropped (MODEL-NOTES item 15); the Ybar
+equation it generates is assembled in ``forms.py`` from ``regularization`` below.
+
+The stress is assembled by the chain rule from the derivatives of W with respect to its
+scalar invariants, each obtained by ``ufl.diff``:
+
+    P_E = 2 W_I1 F + (J W_J + Je W_Je) F^{-T} + 2 W_I1e F Cv^{-1}
+
+(I1 = tr C, J = det F, I1e = tr Be, Je = sqrt(det Be), Be = F Cv^{-1} F^T); a test checks
+it against ``ufl.diff(W, F)`` and against the paper's printed stress formulas.
+
+State at a material point (``MaterialState``): F (3x3), the viscous internal variable
+Cv^{-1} (so that Be = F Cv^{-1} F^T: holding Cv^{-1} fixed while F changes is exactly the
+elastic predictor with the relative deformation gradient), lambda_fm, d, and J_cp^e.
+"""
+
+from __future__ import annotations
+
+import math
+
+import ufl
+
+from .backend import ufl_backend
+from .cells import BloodCells
+from .compaction import compaction_barrier, compaction_lame, compaction_xi
+from .damage import Damage
+from .fibrin import FibrinNetwork
+from .permeability import Permeability
+from .protocol import MaterialState
+
+__all__ = ["ClotModel"]
+
+
+class ClotModel:
+    """Poro-visco-hyperelastic gradient-enhanced damage model of a whole blood clot."""
+
+    internal_variables = (
+        InternalVariable("Cv_inv", (3, 3), "identity", "inverse viscous right Cauchy-Green tensor"),
+        InternalVariable("lam_fm", (), "one", "fibrin monomer stretch lambda_fm (-)"),
+        InternalVariable("d", (), "zero", "damage d (-)"),
+    )
+
+    def __init__(self, params):
+        self.params = params
+        self.fibrin = FibrinNetwork.from_parameters(params)
+        self.cells = BloodCells.from_parameters(params)
+        self.damage = Damage.from_parameters(params)
+        self.permeability = Permeability.from_parameters(params)
+        self.n_0S = params.n_0S
+        self.n_fib = params.n_fib
+        self.n_m = 1.0 - params.n_fib
+        self._time_step = None  # see material_state
+        # residual solid of broken points (f_res > 0)
+        self.f_res = self.damage.f_res
+        self.mu_res = self.f_res * (self.n_fib * self.n_0S * params.mu_fib + self.n_m * params.mu_m)
+        self.lambda_res = self.f_res * (self.n_fib * params.lambda_fib + self.n_m * params.lambda_m)
+        # compaction barriers degraded by damage (the paper) or kept intact
+        self.degrade_compaction = bool(params.degrade_compaction)
+
+    def material_state(self, F, Ybar, current: dict, committed: dict,
+                       implicit_damage: bool = True, dt=None) -> MaterialState:
+        """The state used in the finite-element forms of a time step: Cv^{-1} and lambda_fm
+        at their current iterate (held fixed during a nonlinear solve), J_cp^e lagged, and
+        d either as a function of the unknown Ybar (``implicit_damage``: damage is part of
+        the Newton solve) or at its current iterate (updated by the return map between
+        solves, like Cv^{-1} and lambda_fm). ``dt`` (time step, e.g. a ``fem.Constant``)
+        is needed by the viscous damage regularisation (``tau_d`` > 0). The broken-point
+        switch uses the committed damage, so it does not change during a solve."""
+        if dt is not None:
+            # remembered for callers of damage_from_driving_force that have no time step at
+            # hand, so that the return map built with these forms uses the same law
+            self._time_step = dt
+        if implicit_damage:
+            d = self.damage_from_driving_force(Ybar, committed["d"], dt=dt)
+        else:
+            d = current["d"]
+        return MaterialState(F, current["Cv_inv"], current["lam_fm"], d,
+                             self.elastic_compaction_point(committed["Cv_inv"]),
+                             d_switch=committed["d"])
+
+    def elastic_compaction_point(self, Cv_inv):
+        """J_cp^e = n_0S / J_v = n_0S sqrt(det Cv^{-1}) of the viscous state ``Cv_inv`` (the
+        committed one: lagged over the step)."""
+        return self.n_0S * ufl.sqrt(ufl.det(Cv_inv))
+
+    # ------------------------------------------------------------------ invariants
+    @staticmethod
+    def invariants(s: MaterialState):
+        F = s.F
+        J = ufl.det(F)
+        I1 = ufl.tr(F.T * F)
+        Be = F * s.Cv_inv * F.T
+        I1e = ufl.tr(Be)
+        Je = J * ufl.sqrt(_det_sym(s.Cv_inv))
+        return I1, J, I1e, Je, Be
+
+    # ------------------------------------------------------------------ energy
+    def switches(self, I1, J, F=None):
+        """(H_TCA, H_TC, H) in UFL by the ``switch_stretch`` reading (``FibrinNetwork.switches``);
+        the 'principal' reading needs the deformation gradient ``F`` (for I2 of C)."""
+        I2 = None
+        if self.fibrin.switch_stretch == "principal":
+            if F is None:
+                raise ValueError("switch_stretch = 'principal': ClotModel.switches needs F")
+            C = F.T * F
+            I2 = 0.5 * (I1 * I1 - ufl.inner(C, C))
+        return self.fibrin.switches(I1, J, I2, ufl_backend())
+
+    # ---- compaction barriers (degrade_compaction = False keeps them intact) -------------
+    @staticmethod
+    def _xi_c(J, J_cp, driving=False):
+        """The compaction barrier kept intact in damaged material: ``compaction_barrier``, xi
+        minus its Taylor polynomial at J_on = (1 + J_cp)/2 for J < J_on, else 0 (C2 at J_on,
+        infinite at J_cp). Swelling and mild compression meet the damaged model.
+
+        ``driving``: the barrier as the damage driving force sees it, the whole compression
+        branch of xi (xi for J < 1, C1 at J = 1), so that compaction never drives damage: the
+        driving force needs only C1, the stress (whose tangent is the second derivative) the
+        C2 barrier (docs/fracture.md)."""
+        if driving:
+            return ufl.conditional(ufl.lt(J, 1.0), compaction_xi(J, J_cp, ufl_backend()), 0.0)
+        return compaction_barrier(J, J_cp, ufl_backend())
+
+    def _barrier_eq(self, J, H_TCA):
+        """n^fib H_TCA lambda_cp xi(J) + n^m lambda_cp^m xi(J): the compaction terms of the
+        equilibrium energies (equ:XI_lambda_cp, equ:XI_lambda_cp_cell)."""
+        fb, c = self.fibrin, self.cells
+        return (self.n_fib * H_TCA * compaction_lame(fb.lambda_l, fb.J_cp) * self._xi_c(J, fb.J_cp)
+                + self.n_m * compaction_lame(c.lambda_l, c.J_cp) * self._xi_c(J, c.J_cp))
+
+    def _barrier_neq(self, Je, J_cp_e, H_TCA, driving=False):
+        """n^fib H_TCA lambda_cp^e xi^e(Je): the compaction term of W_neq (equ:XI_lambda_cp_neq)."""
+        fb = self.fibrin
+        return (self.n_fib * H_TCA * compaction_lame(fb.lambda_l_e, J_cp_e)
+                * self._xi_c(Je, J_cp_e, driving))
+
+    # ---- broken points (f_res > 0): the constituents' energies at safe (undeformed)
+    # invariants, times 0; see the module docstring
+    def _intact(self, d_switch, H_TC, value, undeformed):
+        """``value`` at intact points, ``undeformed`` at points broken in the committed state
+        (``d_switch``: breaking weight 1; no-op if f_res = 0)."""
+        if not self.damage.has_residual:
+            return value
+        return self.damage.where_broken(d_switch, H_TC, undeformed, value, ufl_backend())
+
+    def fibrin_energy(self, I1, J, I1e, Je, lam_fm, d, J_cp_e, H_TCA, H_TC, d_switch=None,
+                      driving=False):
+        """n^fib H_TCA [f^fib (W_eq0 + W_neq0 + W_fm0) + (1 - f^fib) X] with X the compaction
+        barriers if ``degrade_compaction`` is false (X = 0: the paper); 0 at broken points.
+        ``driving``: X as the damage driving force sees it (``_xi_c``)."""
+        m = ufl_backend()
+        fb = self.fibrin
+        ds = d if d_switch is None else d_switch
+        I1, J, I1e, Je = (self._intact(ds, H_TC, v, v0)
+                          for v, v0 in ((I1, 3.0), (J, 1.0), (I1e, 3.0), (Je, 1.0)))
+        W0 = (
+            fb.equilibrium_energy(I1, J, lam_fm, m)
+            + fb.nonequilibrium_energy(I1e, Je, J, lam_fm, J_cp_e, m)
+            + fb.monomer_energy(lam_fm, m)
+        )
+        f = self.damage.f_fib(d, H_TC)
+        W = self.n_fib * f * H_TCA * W0
+        if not self.degrade_compaction:
+            X = (self.n_fib * H_TCA * compaction_lame(fb.lambda_l, fb.J_cp)
+                 * self._xi_c(J, fb.J_cp, driving)
+                 + self._barrier_neq(Je, J_cp_e, H_TCA, driving))
+            W = W + (1.0 - f) * X
+        return self._intact(ds, H_TC, W, 0.0)
+
+    def nonequilibrium_energy(self, I1e, Je, J, lam_fm, d, J_cp_e, H_TCA, H_TC, d_switch=None):
+        """The part of W that depends on Be: n^fib H_TCA [f^fib W_neq0 + (1 - f^fib) X^e]
+        (X^e = 0 if ``degrade_compaction``); 0 at broken points."""
+        m = ufl_backend()
+        ds = d if d_switch is None else d_switch
+        I1e, Je, J = (self._intact(ds, H_TC, v, v0)
+                      for v, v0 in ((I1e, 3.0), (Je, 1.0), (J, 1.0)))
+        f = self.damage.f_fib(d, H_TC)
+        W = self.n_fib * f * H_TCA * self.fibrin.nonequilibrium_energy(I1e, Je, J, lam_fm,
+                                                                       J_cp_e, m)
+        if not self.degrade_compaction:
+            W = W + (1.0 - f) * self._barrier_neq(Je, J_cp_e, H_TCA)
+        return (1.0 - self.breaking_weight(d, H_TC)) * self._intact(ds, H_TC, W, 0.0)
+
+    def cell_energy(self, I1, J, d, H_TC=1.0, d_switch=None, driving=False):
+        """n^m [f^m W_eq0^m + (1 - f^m) X^m] (X^m = 0 if ``degrade_compaction``); 0 at broken
+        points (``H_TC`` only decides whether a point is broken)."""
+        m = ufl_backend()
+        c = self.cells
+        ds = d if d_switch is None else d_switch
+        I1, J = (self._intact(ds, H_TC, v, v0) for v, v0 in ((I1, 3.0), (J, 1.0)))
+        f = self.damage.f_m(d)
+        W = self.n_m * f * c.equilibrium_energy(I1, J, m)
+        if not self.degrade_compaction:
+            lam_cp = compaction_lame(c.lambda_l, c.J_cp)
+            W = W + (1.0 - f) * self.n_m * lam_cp * self._xi_c(J, c.J_cp, driving)
+        return self._intact(ds, H_TC, W, 0.0)
+
+    def residual_energy(self, I1, J, H_TCA):
+        """W of broken points: a soft compressible solid with f_res times the intact initial
+        moduli (mu_r, lambda_r) = f_res (mu_0, lambda_0),
+
+            W_res = mu_r (I1 - 3 - 2 ln J) / 2 + lambda_r ln^2 J / 2 + X(J),
+
+        a neo-Hookean solid whose tangent never drops below mu_r: an opened crack bridges
+        the stress mu_r (lambda - 1/lambda), i.e. ~f_res of the intact stress scale per unit
+        stretch. (A solid whose nominal stress saturates at large stretch, tried first, has a
+        tangent ~ mu_r / lambda^3: the stretched broken elements of an opened crack then make
+        the coupled Jacobian near-singular, cond ~ 1e10, and Newton stalls; docs/fracture.md.)
+        X(J) are the intact equilibrium compaction barriers (the solid constituents stay
+        incompressible where the network is broken: J > J_cp). Stress-free at F = I with
+        shear modulus mu_r."""
+        lnJ = ufl.ln(J)
+        return (0.5 * self.mu_res * (I1 - 3.0 - 2.0 * lnJ)
+                + 0.5 * self.lambda_res * lnJ * lnJ + self._barrier_eq(J, H_TCA))
+
+    @property
+    def saturated_driving_force(self):
+        """Y_sat = 1 + ln(10/f_res)/b_S: d(Y_sat) = d_cri (1 - f_res/10), so damage is
+        saturated beyond it (None if f_res = 0)."""
+        if not self.damage.has_residual:
+            return None
+        return 1.0 + math.log(10.0 / self.f_res) / self.damage.b_S
+
+    def breaking_weight(self, d, H_TC):
+        """Weight s(d) in [0, 1] of the residual solid (UFL; 0 if f_res = 0): 0 while
+        f^fib >= 2 f_res, 1 once f^fib <= f_res/2, C1 in between (``Damage.breaking_weight``,
+        docs/fracture.md)."""
+        if not self.damage.has_residual:
+            return 0.0
+        return self.damage.breaking_weight(d, H_TC, ufl_backend())
+
+    def breaking_weight_of(self, s: MaterialState):
+        """``breaking_weight`` at the material point ``s`` (UFL)."""
+        if not self.damage.has_residual:
+            return 0.0
+        I1, J, _, _, _ = self.invariants(s)
+        _, H_TC, _ = self.switches(I1, J, s.F)
+        return self.breaking_weight(s.d, H_TC)
+
+    def energy(self, s: MaterialState, I1=None, J=None, I1e=None, Je=None, d=None, lam_fm=None):
+        """Total effective energy W (MPa per reference volume); invariants may be given
+        as ``ufl.variable`` objects to differentiate with respect to them."""
+        I1_, J_, I1e_, Je_, _ = self.invariants(s)
+        I1 = I1_ if I1 is None else I1
+        J = J_ if J is None else J
+        I1e = I1e_ if I1e is None else I1e
+        Je = Je_ if Je is None else Je
+        d = s.d if d is None else d
+        lam_fm = s.lam_fm if lam_fm is None else lam_fm
+        H_TCA, H_TC, _ = self.switches(I1_, J_, s.F)
+        ds = s.d if s.d_switch is None else s.d_switch
+        W = self.fibrin_energy(I1, J, I1e, Je, lam_fm, d, s.J_cp_e, H_TCA, H_TC, ds) + (
+            self.cell_energy(I1, J, d, H_TC, ds)
+        )
+        if self.damage.has_residual:
+            w = self.breaking_weight(d, H_TC)
+            W = (1.0 - w) * W + w * self.residual_energy(I1, J, H_TCA)
+        return W
+
+    # ------------------------------------------------------------------ stresses
+    def effective_first_piola(self, s: MaterialState):
+        """P_E = dW/dF (3x3) by the chain rule over ufl.diff of the scalar invariants."""
+        I1, J, I1e, Je, _ = self.invariants(s)
+        I1v, Jv, I1ev, Jev = (ufl.variable(x) for x in (I1, J, I1e, Je))
+        W = self.energy(s, I1=I1v, J=Jv, I1e=I1ev, Je=Jev)
+        F = s.F
+        FinvT = ufl.inv(F).T
+        return (
+            2.0 * ufl.diff(W, I1v) * F
+            + (J * ufl.diff(W, Jv) + Je * ufl.diff(W, Jev)) * FinvT
+            + 2.0 * ufl.diff(W, I1ev) * F * s.Cv_inv
+        )
+
+    def effective_cauchy(self, s: MaterialState):
+        """T_E = J^{-1} P_E F^T (MPa)."""
+        J = ufl.det(s.F)
+        return self.effective_first_piola(s) * s.F.T / J
+
+    def kirchhoff_neq(self, s: MaterialState):
+        """Non-equilibrium Kirchhoff stress tau = 2 Be dW/dBe = 2 W_I1e Be + Je W_Je I."""
+        I1, J, I1e, Je, Be = self.invariants(s)
+        I1ev, Jev = ufl.variable(I1e), ufl.variable(Je)
+        H_TCA, H_TC, _ = self.switches(I1, J, s.F)
+        W = self.nonequilibrium_energy(I1ev, Jev, J, s.lam_fm, s.d, s.J_cp_e, H_TCA, H_TC,
+                                       s.d_switch)
+        return 2.0 * ufl.diff(W, I1ev) * Be + Je * ufl.diff(W, Jev) * ufl.Identity(3)
+
+    # ------------------------------------------------------------------ driving forces
+    def driving_forces(self, s: MaterialState):
+        """(Y^fib, Y^m, Y_eqv): Y^i = -rho^S dpsi^i/dd = -(1/J) dW^i/dd (MPa); Y_eqv (-).
+        All 0 at broken points (the residual solid does not depend on d)."""
+        I1, J, I1e, Je, _ = self.invariants(s)
+        dv = ufl.variable(s.d)
+        H_TCA, H_TC, _ = self.switches(I1, J, s.F)
+        ds = s.d if s.d_switch is None else s.d_switch
+        W_fib = self.fibrin_energy(I1, J, I1e, Je, s.lam_fm, dv, s.J_cp_e, H_TCA, H_TC, ds,
+                                   driving=True)
+        W_m = self.cell_energy(I1, J, dv, H_TC, ds, driving=True)
+        Y_fib = -ufl.diff(W_fib, dv) / J
+        Y_m = -ufl.diff(W_m, dv) / J
+        return Y_fib, Y_m, self.damage.equivalent_driving_force(Y_fib, Y_m)
+
+    def local_driving_force(self, s: MaterialState):
+        return self.driving_forces(s)[2]
+
+    def monomer_driving_force(self, s: MaterialState, lam_variable=None):
+        """dW/dlambda_fm (MPa); the monomer stretch evolves with -dW/dlambda_fm."""
+        lv = ufl.variable(s.lam_fm) if lam_variable is None else lam_variable
+        return ufl.diff(self.energy(s, lam_fm=lv), lv), lv
+
+    # ------------------------------------------------------------------ damage, nonlocal
+    def damage_from_driving_force(self, Ybar, d_n, dt=None):
+        """d(Ybar, d_n) in UFL; with the viscous regularisation (tau_d > 0) the time step is
+        ``dt`` or else the one last passed to ``material_state``."""
+        if dt is None:
+            dt = self._time_step
+        return self.damage.damage_from_driving_force(Ybar, d_n, ufl_backend(), dt=dt)
+
+    def regularization(self, d):
+        """c_d/beta_d (mm^2) of the Ybar equation."""
+        return self.damage.regularization(d, ufl_backend())
+
+    # ------------------------------------------------------------------ fluid
+    def permeability_of(self, J):
+        return self.permeability(J)
