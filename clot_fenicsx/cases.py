@@ -176,6 +176,14 @@ class Case:
             raise ValueError(f"case {self.name}: give rate, u_end and du (mm/s, mm, mm) or a "
                              "TimeStepping as stepping")
 
+    def model(self):
+        """The case's material model (a ``ClotModel`` of ``params``): the solver, the crack
+        measures and the run metadata ask it, never the parameter set (its
+        ``parameter_dict`` is the metadata's record of the parameters)."""
+        from .constitutive import ClotModel
+
+        return ClotModel(self.params)
+
     def time_stepping(self):
         """The ``TimeStepping`` of the case (s)."""
         from .simulation import TimeStepping

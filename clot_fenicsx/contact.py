@@ -117,27 +117,13 @@ _NEVER = 1e30
 
 
 def reference_modulus(model) -> float:
-    """Small-strain Young's modulus E_ref (MPa) of ``model``, for the default penalty.
-
-    * a model with Lame constants ``mu``, ``lmbda`` (e.g. ``NeoHookeanSolid``):
-      E = mu (3 lambda + 2 mu) / (lambda + mu);
-    * ``ClotModel``: E = 3 mu_0 (incompressible: the undrained response of the mixture) with
-      the instantaneous shear modulus mu_0 = n_fib n_0S (mu_fib + mu_e_fib) + (1 - n_fib) mu_m
-      (fibres in tension, no damage); an order of magnitude is all the penalty needs (the
-      material-point driver gives an undrained plane-strain modulus P11 / (lambda - 1) of
-      0.026 MPa at 1 % stretch for the "middle" preset, 1.5 x the 4 mu_0 = 0.017 MPa of
-      this estimate: the chains' prestretch stiffens the small-strain response).
-    """
-    if hasattr(model, "mu") and hasattr(model, "lmbda"):
-        mu, lm = float(model.mu), float(model.lmbda)
-        return mu * (3.0 * lm + 2.0 * mu) / (lm + mu)
-    p = getattr(model, "params", None)
-    if p is not None and all(hasattr(p, k) for k in ("n_fib", "n_0S", "mu_fib", "mu_e_fib",
-                                                      "mu_m")):
-        mu0 = p.n_fib * p.n_0S * (p.mu_fib + p.mu_e_fib) + (1.0 - p.n_fib) * p.mu_m
-        return 3.0 * mu0
-    raise ValueError(f"cannot tell a reference modulus of {type(model).__name__}: give the "
-                     "RigidPin a modulus (MPa) or a penalty (MPa/mm)")
+    """Small-strain Young's modulus E_ref (MPa) of ``model``, for the default penalty:
+    E = mu_0 (3 lambda_0 + 2 mu_0) / (lambda_0 + mu_0) of the model's ``initial_moduli``
+    (``constitutive.MaterialModel``: for a ``NeoHookeanSolid`` its mu and lambda; for a
+    ``ClotModel`` the intact instantaneous drained skeleton, 0.0174 MPa for the "middle"
+    preset). An order of magnitude is all the penalty needs."""
+    mu, lm = model.initial_moduli()
+    return mu * (3.0 * lm + 2.0 * mu) / (lm + mu)
 
 
 @dataclass

@@ -373,14 +373,15 @@ class CrackMonitor:
         self.tracker = CrackTracker(geo[:, :2], volume, d_cri, mesh.comm, **options)
         self._force = None
         model, st = problem.model, problem.state
-        if st is not None and "d" in st.current and hasattr(model, "driving_forces"):
+        if st is not None and "d" in st.current:
             f = problem.forms
             # d at its stored value (not d(Ybar, d_n) of the implicit forms: after the
             # commit that would add another viscous increment)
-            s = model.material_state(f.F, f.Ybar, st.current, st.committed,
+            s = model.material_state(f.F, f.Ybar, st.current, st.committed, dt=f.dt,
                                      implicit_damage=False)
-            Y_fib, Y_m, _ = model.driving_forces(s)
-            self._force = lay.evaluator(f.J * (Y_fib + Y_m))
+            Y = model.damage_energy_release(s)
+            if Y is not None:
+                self._force = lay.evaluator(f.J * Y)
 
     def __call__(self, t: float, displacement: float) -> dict:
         """The curve row after an accepted step at time ``t`` (s), load ``displacement``

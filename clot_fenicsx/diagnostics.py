@@ -88,11 +88,11 @@ def failure_summary(problem) -> str:
     else:
         minJ, at = float("nan"), None
     minJ, at = _global_extreme(comm, minJ, at, largest=False)
-    J_cp = getattr(problem.model, "n_0S", None)
+    J_cp = problem.model.n_0S
     if at is not None:
         ratio = f" (J/J_cp = {minJ / J_cp:.3g})" if J_cp else ""
         text += f"; min J = {minJ:.3g}{ratio} at {_fmt(at)} mm"
-    d_cri = getattr(getattr(problem.model, "damage", None), "d_cri", None)
+    d_cri = problem.model.critical_damage
     if d_cri and problem.state is not None:
         dmax = comm.allreduce(float(np.nanmax(d, initial=0.0)), op=MPI.MAX)
         text += f"; max d/d_cri = {dmax / d_cri:.3g}"

@@ -23,7 +23,6 @@ from .cases import (
     SEPARATION_FORCE,
     Case,
     CaseResult,
-    length_scale,
     separation_measures,
     write_curve,
 )
@@ -97,14 +96,13 @@ class CaseRun:
     # ------------------------------------------------------------------ set-up
     def _build(self):
         from .checkpoint import mesh_fingerprint, text_hash
-        from .constitutive import ClotModel
         from .crack import CrackMonitor
         from .field_plots import SnapshotProbe
         from .simulation import CoupledProblem
 
         case, comm = self.case, self.comm
         self.specimen = specimen = case.specimen(comm)
-        model = ClotModel(case.params)
+        self.model = model = case.model()
         self.setup = setup = case.setup(specimen, model)
         self.problem = problem = CoupledProblem(
             specimen.mesh, specimen.facet_tags, specimen.boundary_groups, model,
@@ -118,10 +116,10 @@ class CaseRun:
             else:
                 self.probes[key] = (lambda g, c: (lambda t: problem.reaction_of(g, c)))(*spec)
         self.snap = SnapshotProbe(problem)
-        self.crack = CrackMonitor(problem, case.params.d_cri, origin=setup.origin,
+        self.crack = CrackMonitor(problem, model.critical_damage, origin=setup.origin,
                                   sites=setup.sites, zone=setup.crack_zone,
                                   diffusivity=setup.diffusivity, mirror=setup.mirror,
-                                  across=max(10.0 * length_scale(case.params.cd0_over_beta), 1.0))
+                                  across=max(10.0 * model.nonlocal_length, 1.0))
         self.dofs = problem.W.dofmap.index_map.size_global * problem.W.dofmap.index_map_bs
         self.cells = specimen.num_cells_global()
         self.n_owned_q = problem.layout.num_owned_cells * problem.layout.points_per_cell
@@ -129,7 +127,7 @@ class CaseRun:
                                       *self.crack.columns)}
         self.levels = sorted(case.snapshots)
         self.stepping = case.time_stepping()
-        params_text = json.dumps(case.params.to_dict(), sort_keys=True, default=str)
+        params_text = json.dumps(model.parameter_dict(), sort_keys=True, default=str)
         self.fingerprint = {"case": case.name, "parameters": text_hash(params_text),
                             "mesh": mesh_fingerprint(specimen.mesh),
                             "stepping": repr(self.stepping), "version": _version(),
@@ -182,7 +180,7 @@ class CaseRun:
             band = False
             if self.comm.rank == 0:
                 band = separation_measures([self.fmax, rec.force], s, *sep,
-                                           d_cri=case.params.d_cri)["crack_band_connected"]
+                                           d_cri=self.model.critical_damage)["crack_band_connected"]
             if self.comm.bcast(band, root=0):
                 return "separated"
         return None
@@ -246,10 +244,10 @@ class CaseRun:
         if resumed is not None:
             self.load_state_dict(resumed)
         if comm.rank == 0:
-            cd = case.params.cd0_over_beta
+            length = self.model.nonlocal_length
             log.info("case %s: %d cells, %d dofs, h_min %.3g mm, c_d0/beta_d %.4g mm^2 "
                      "(l = %.3g mm)%s", case.name, self.cells, self.dofs,
-                     self.specimen.sizes.h_min, cd, length_scale(cd),
+                     self.specimen.sizes.h_min, length**2, length,
                      f", resumed at step {sim.step}" if restart else "")
         if self.reporter is not None:
             self.reporter.start(sim.t, sim.step)
@@ -294,7 +292,7 @@ class CaseRun:
         meta = dict(case.meta)
         if self.setup.separation is not None and len(arrays["F"]):
             meta.update(separation_measures(arrays["F"], last, *self.setup.separation,
-                                            d_cri=case.params.d_cri))
+                                            d_cri=self.model.critical_damage))
         meta.update(self.crack.summary(last))
         if self.checkpoints:
             meta["checkpoints"] = {"count": len(self.checkpoints),
@@ -303,8 +301,9 @@ class CaseRun:
         result = CaseResult(
             name=case.name, label=case.label, curve=arrays, peak=pk, status=status,
             failure=failure, wall_time=wall, cpu_time=cpu, steps=len(recs), cells=self.cells,
-            dofs=self.dofs, h_min=sizes.h_min, h_max=sizes.h_max, params=case.params.to_dict(),
-            meta=meta, snapshots=[s for _, s in snaps], peak_snapshot=peak_snap,
+            dofs=self.dofs, h_min=sizes.h_min, h_max=sizes.h_max,
+            params=self.model.parameter_dict(), meta=meta, snapshots=[s for _, s in snaps],
+            peak_snapshot=peak_snap,
             last_snapshot=last, window=self.setup.window, specimen=self.specimen)
         if comm.rank == 0:
             write_curve(self.curve_path(), arrays)

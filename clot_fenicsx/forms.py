@@ -24,10 +24,11 @@ Damage d = max(d_n, d(Ybar)) is a UFL function of the unknown Ybar, so its effec
 stress is part of the Newton solve (with the viscous regularisation tau_d > 0 it is
 d_n + dt/(tau_d + dt) <d(Ybar) - d_n>, see ``constitutive/damage.py``); Cv^{-1} and lambda_fm
 are quadrature coefficients held fixed during a solve (updated by the return map between
-solves). With a ``ClotModel`` with f_res > 0 the local driving force of the Ybar equation is
-capped at the value Y_sat that saturates the damage, and broken points (residual solid)
-count as saturated (Y = Y_sat). Y + 0 sqrt(J - J_cp) makes any iterate beyond the compaction
-point NaN, so that the line search rejects it.
+solves). The local driving force Y of the Ybar equation is the model's ``nonlocal_source``
+(``constitutive.protocol.MaterialModel``): for a ``ClotModel`` with f_res > 0 it is capped
+at the value Y_sat that saturates the damage (broken points count as saturated), and
+Y + 0 sqrt(J - J_cp) makes any iterate beyond the compaction point NaN, so that the line
+search rejects it. The forms talk to the model through that protocol only.
 """
 
 from __future__ import annotations
@@ -76,9 +77,8 @@ class CoupledForms:
 
         cur = state.current if state is not None else {}
         com = state.committed if state is not None else {}
-        # the time step for rate-dependent local laws (viscous damage, tau_d > 0)
-        kw = {"dt": self.dt} if _accepts(model.material_state, "dt") else {}
-        s = model.material_state(F, Yb, cur, com, implicit_damage=implicit_damage, **kw)
+        # the time step is explicit: rate-dependent local laws (viscous damage, tau_d > 0)
+        s = model.material_state(F, Yb, cur, com, dt=self.dt, implicit_damage=implicit_damage)
         self.material = s
         P_E = in_plane(model.effective_first_piola(s), gdim)
         P = P_E - p * J * F2inv.T
@@ -100,36 +100,10 @@ class CoupledForms:
         R_p = (J - J_n) * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
         self.darcy_velocity = -k * (F2inv.T * ufl.grad(p))  # w_F (current config), mm/s
 
-        # nonlocal driving force
-        Y = model.local_driving_force(s)
-        breaking = getattr(model, "breaking_weight_of", None)
-        Y_sat = getattr(model, "saturated_driving_force", None)
-        if breaking is not None and Y_sat is not None:
-            # fully damaged material (ClotModel f_res > 0): the local driving force is capped
-            # at Y_sat, beyond which d is saturated (f < f_res/10), and breaking points hand
-            # it over to Y_sat with the breaking weight w of their energy (w = 1: broken,
-            # residual solid, no Y of their own); without the cap Y of a stretched crack band
-            # grows towards the 8-chain locking (Y ~ 1e3-1e4) and dominates the residual
-            # without changing any d
-            # (conditionals that keep a NaN Y where w < 1: Y is NaN beyond the compaction
-            # point or the locking stretch, and that NaN is what makes the line search back
-            # out; min_value would return Y_sat)
-            # C1 cap: Y below Y_sat - delta, Y_sat above Y_sat + delta, a parabola between
-            # (a hard cap is a kink of the residual wherever Y crosses Y_sat)
-            delta = 0.05
-            smooth = Y - (Y - Y_sat + delta) ** 2 / (4.0 * delta)
-            capped = ufl.conditional(ufl.ge(Y, Y_sat + delta), Y_sat,
-                                     ufl.conditional(ufl.gt(Y, Y_sat - delta), smooth, Y))
-            w = breaking(s)
-            Y = ufl.conditional(ufl.ge(w, 1.0), Y_sat, (1.0 - w) * capped + w * Y_sat)
-        J_cp = getattr(getattr(model, "params", None), "J_cp", None)
-        if J_cp is not None:
-            # feasibility guard: 0 * sqrt(J - J_cp) is 0 for J > J_cp and NaN below, so an
-            # iterate beyond the compaction point gives a NaN residual and the line search
-            # backs out (the stress of the compaction term xi is finite again below J_cp;
-            # only the energy, hence Y, is NaN there, and broken points have no Y)
-            self._zero = fem.Constant(mesh, 0.0)
-            Y = Y + self._zero * ufl.sqrt(J - J_cp)
+        # nonlocal driving force: the model's source term, with its caps and feasibility
+        # guards (``guard``: a zero that UFL does not fold, see MaterialModel.nonlocal_source)
+        self._zero = fem.Constant(mesh, 0.0)
+        Y = model.nonlocal_source(s, self._zero)
         l2 = model.regularization(s.d)
         R_y = (Yb - Y) * z * J * dx + l2 * J * ufl.inner(Cinv * ufl.grad(Yb), ufl.grad(z)) * dx
         self.Y_local = Y
@@ -148,11 +122,3 @@ class CoupledForms:
         for tr, scale in self.traction_constants:
             scale.value = tr.factor(t)
 
-
-def _accepts(func, name: str) -> bool:
-    import inspect
-
-    try:
-        return name in inspect.signature(func).parameters
-    except (TypeError, ValueError):
-        return False

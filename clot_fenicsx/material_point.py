@@ -134,7 +134,6 @@ class MaterialPoint:
 
         from clot_fenicsx import compat
         from clot_fenicsx.constitutive import ClotModel, MaterialState
-        from clot_fenicsx.return_map import ClotReturnMap
         from clot_fenicsx.state import InternalState, QuadratureLayout
 
         self.params = params
@@ -148,7 +147,7 @@ class MaterialPoint:
         self.F = fem.Constant(self.mesh, np.eye(3))
         self.Ybar = fem.Constant(self.mesh, 0.0)
         self.dt = fem.Constant(self.mesh, 0.0)
-        self.return_map = ClotReturnMap(self.model, self.state, self.F, self.Ybar, self.dt)
+        self.return_map = self.model.make_return_map(self.state, self.F, self.Ybar, self.dt)
         self._slope = None  # last secant slope of the drained lateral-stress equation
 
         m, cur, com = self.model, self.state.current, self.state.committed
@@ -184,12 +183,9 @@ class MaterialPoint:
 
     def reset(self) -> None:
         """Back to the undeformed rest state (F = I, Be = I, lambda_fm = 1, d = 0, Ybar = 0)."""
-        initial = {"identity": lambda shape: np.eye(shape[0]), "one": lambda shape: 1.0,
-                   "zero": lambda shape: 0.0}
         lay = self.layout
         for name, spec in self.state.specs.items():
-            value = np.broadcast_to(initial[spec.initial](spec.shape),
-                                    (lay.num_points, *spec.shape))
+            value = spec.initial_value(lay.num_points)
             lay.set(self.state.current[name], spec.shape, value)
             lay.set(self.state.committed[name], spec.shape, value)
         self.set_F(np.eye(3))
@@ -251,8 +247,9 @@ class MaterialPoint:
         (T_E,22 increases with lambda2); every trial starts from the committed state."""
         from clot_fenicsx.return_map import ReturnMapError
 
-        ftol = 1e-12 * max(self.params.mu_fib, self.params.mu_m)
-        lo_limit = self.params.J_cp / lam  # J > J_cp: compaction point
+        fibrin, cells = self.model.fibrin, self.model.cells
+        ftol = 1e-12 * max(fibrin.mu, cells.mu)
+        lo_limit = fibrin.J_cp / lam  # J > J_cp: compaction point
 
         def g(x):
             """(T_E,22, values) or None if the trial state is inadmissible (NaN, no return)."""

@@ -1,9 +1,9 @@
 """The mixed (u, p, Ybar) problem on a mesh with named boundary groups (docs/coupled.md).
 
 ``CoupledProblem`` builds, from a dolfinx mesh with facet tags and named groups, a
-constitutive model (``ClotModel`` or any model with the same form-level interface, e.g.
-``NeoHookeanSolid`` for verification) and boundary conditions: the quadrature state, the
-weak forms, the SNES solver, the return map and the reaction forces.
+constitutive model (any ``constitutive.MaterialModel``: ``ClotModel``, or ``NeoHookeanSolid``
+for verification) and boundary conditions: the quadrature state, the weak forms, the SNES
+solver, the return map (the model's ``make_return_map``) and the reaction forces.
 ``clot_fenicsx.simulation.Simulation`` runs its time loop.
 """
 
@@ -14,9 +14,7 @@ import ufl
 from mpi4py import MPI
 
 from .boundary import DirichletSet, Traction, check_group
-from .constitutive import ClotModel
 from .forms import CoupledForms
-from .return_map import ClotReturnMap
 from .solver import NonlinearSolver
 from .state import InternalState, QuadratureLayout
 
@@ -51,7 +49,7 @@ class CoupledProblem:
         self.dx = self.layout.dx()
         self.ds = ufl.Measure("ds", domain=mesh, subdomain_data=facet_tags,
                               metadata=self.layout.metadata)
-        ivs = getattr(model, "internal_variables", ())
+        ivs = model.internal_variables
         self.state = InternalState(self.layout, ivs) if ivs else None
         tractions = [c for c in conditions if isinstance(c, Traction)]
         if damage_coupling not in ("implicit", "staggered"):
@@ -69,10 +67,9 @@ class CoupledProblem:
         self.solver = NonlinearSolver(self.forms.residual, self.forms.jacobian, self.w,
                                       self.dirichlet.bcs, prefix=prefix,
                                       options=petsc_options, linear_solver=linear_solver)
-        self.return_map = None
-        if isinstance(model, ClotModel):
-            self.return_map = ClotReturnMap(model, self.state, self.forms.F, self.forms.Ybar,
-                                            self.forms.dt)
+        # the local update of the internal variables (None: the model has none)
+        self.return_map = model.make_return_map(self.state, self.forms.F, self.forms.Ybar,
+                                                self.forms.dt)
         # reaction: (group, component); default: the first moving displacement condition
         if reaction is None:
             moving = self.dirichlet.loading
@@ -125,7 +122,7 @@ class CoupledProblem:
         n0S = self.model.n_0S
         J = f.J
         out = {
-            "fluid_fraction": 1.0 - n0S / J,
+            "fluid_fraction": 1.0 - self.model.solid_fraction(J),
             "void_ratio": J / n0S - 1.0,
             "darcy_velocity": f.darcy_velocity,
             "J": J,

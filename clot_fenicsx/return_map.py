@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import ufl
 
-from .constitutive import MaterialState
+from .constitutive.protocol import MaterialState
 
 
 class ReturnMapError(RuntimeError):
@@ -130,7 +130,11 @@ def _solve_symmetric3(A, r):
 
 
 class ClotReturnMap:
-    """Local update of (d, Cv^{-1}, lambda_fm) of a ``ClotModel`` at all points."""
+    """Local update of (d, Cv^{-1}, lambda_fm) of a ``ClotModel`` at all points: the return
+    map of ``ClotModel.make_return_map``. It asks the model's terms for their parameters
+    (the fibrin network's viscosity phi, monomer viscosity H_fm and monomer number n), never
+    the parameter set; ``dt`` is the time step of the forms, the same one the model's
+    ``material_state`` was given."""
 
     def __init__(self, model, state, F, Ybar, dt, tol=1e-11, max_iterations=30):
         self.model = model
@@ -236,7 +240,7 @@ class ClotReturnMap:
         st = self.state
         lay = st.layout
         dt = float(self.dt.value)
-        p = self.model.params
+        fibrin = self.model.fibrin
         old = {k: st.get(k) for k in ("Cv_inv", "lam_fm", "d")}
 
         pre = np.ascontiguousarray(self._pre().T)  # component-major
@@ -250,7 +254,7 @@ class ClotReturnMap:
         if self._global_max(np.array([1.0 if bad else 0.0])) > 0.0:
             raise ReturnMapError("elastic trial tensor Be_tr is not positive definite")
         eps_tr = 0.5 * np.log(b_tr)
-        c = dt / p.phi_fib
+        c = dt / fibrin.phi
         # initial guess: the viscous correction of the last update (the previous staggered
         # pass or step), which is much closer than the elastic predictor; if Newton fails
         # from there, it starts again from the predictor
@@ -282,8 +286,8 @@ class ClotReturnMap:
         # --- monomer stretch (backward Euler) ---
         lam_n = st.get("lam_fm", committed=True)
         lam = np.maximum(old["lam_fm"], 1.0)
-        cl = dt / p.H_fm
-        sqrt_n = p.n_monomer**0.5
+        cl = dt / fibrin.H_fm
+        sqrt_n = fibrin.n_monomer**0.5
         it_l = 0
         unfolding = H_unf > 0.5
         for it_l in range(1, self.max_iterations + 1):

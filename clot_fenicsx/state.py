@@ -94,13 +94,6 @@ class ExpressionEvaluator:
         return np.asarray(vals).reshape((self.layout.num_points, *self.shape))
 
 
-_INITIAL = {
-    "identity": lambda shape: np.eye(shape[0]),
-    "one": lambda shape: 1.0,
-    "zero": lambda shape: 0.0,
-}
-
-
 class InternalState:
     """Current (trial) and committed copies of every internal variable of a model."""
 
@@ -112,7 +105,7 @@ class InternalState:
         for iv in internal_variables:
             self.current[iv.name] = layout.function(iv.shape, iv.name)
             self.committed[iv.name] = layout.function(iv.shape, iv.name + "_n")
-            init = np.broadcast_to(_INITIAL[iv.initial](iv.shape), (layout.num_points, *iv.shape))
+            init = iv.initial_value(layout.num_points)
             layout.set(self.current[iv.name], iv.shape, init)
             layout.set(self.committed[iv.name], iv.shape, init)
 

@@ -89,11 +89,12 @@ def test_superlu_dist_gives_the_mumps_steps():
 
 def test_fieldsplit_index_sets():
     """The splits partition the owned dofs; u has block size 2 and rigid-body modes."""
+    from clot_fenicsx.constitutive import ClotModel
     from clot_fenicsx.simulation import CoupledProblem
     from clot_fenicsx.solver import FIELDSPLITS, fieldsplit_index_sets
 
     msh, tags, groups = bench.notched_strip(WORLD, 3)
-    pb = CoupledProblem(msh, tags, groups, bench.baseline_model(_params()),
+    pb = CoupledProblem(msh, tags, groups, bench.baseline_model(ClotModel(_params())),
                         bench.strip_conditions(), prefix="fs_test_")
     W = pb.W
     sets = dict(fieldsplit_index_sets(W, FIELDSPLITS["fieldsplit_gamg"]))

@@ -42,20 +42,15 @@ def strip_conditions():
     ]
 
 
-def baseline_model(params):
-    """Neo-Hookean skeleton with the clot's small-strain moduli (fibrin + cell fractions),
-    its reference permeability and nonlocal length: the same spaces and equations, the
-    simplest constitutive law."""
-    from ..constitutive import NeoHookeanSolid, Permeability
+def baseline_model(model):
+    """The neo-Hookean baseline of a material ``model`` (``constitutive.MaterialModel``):
+    a skeleton with the model's ``initial_moduli``, its permeability at the reference state
+    and its nonlocal length: the same spaces and equations, the simplest constitutive law."""
+    from ..constitutive import NeoHookeanSolid
 
-    n_fib, n_0S = params.n_fib, params.n_0S
-    return NeoHookeanSolid(
-        mu=n_fib * n_0S * params.mu_fib + (1.0 - n_fib) * params.mu_m,
-        lmbda=n_fib * n_0S * params.lambda_fib + (1.0 - n_fib) * params.lambda_m,
-        k=Permeability.from_parameters(params).reference,
-        n_0S=n_0S,
-        cd0_over_beta=params.cd0_over_beta,
-    )
+    mu, lmbda = model.initial_moduli()
+    return NeoHookeanSolid(mu=mu, lmbda=lmbda, k=float(model.permeability_of(1.0)),
+                           n_0S=model.n_0S, cd0_over_beta=model.nonlocal_length**2)
 
 
 def _model(kind: str, params):
@@ -64,5 +59,5 @@ def _model(kind: str, params):
     if kind == "full":
         return ClotModel(params)
     if kind == "baseline":
-        return baseline_model(params)
+        return baseline_model(ClotModel(params))
     raise ValueError(f"model {kind!r}; allowed: 'full', 'baseline'")

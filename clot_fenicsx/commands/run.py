@@ -150,7 +150,7 @@ def run(args) -> int:
     meta = run_metadata(comm)
     header = dict(meta, case_file=str(Path(args.case).resolve()),
                   case=json.dumps({k: v for k, v in case.items() if k != "base_dir"}),
-                  parameters=json.dumps(built.params.to_dict()))
+                  parameters=json.dumps(built.model().parameter_dict()))
     runner = CaseRun(built, out, comm, prefix="run_", flat=True, checkpoint=policy,
                      resume=args.resume, fingerprint={"case_file": case_hash(case)},
                      metadata=header,

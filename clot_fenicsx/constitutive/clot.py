@@ -60,7 +60,7 @@ from .compaction import compaction_barrier, compaction_lame, compaction_xi
 from .damage import Damage
 from .fibrin import FibrinNetwork
 from .permeability import Permeability
-from .protocol import MaterialState
+from .protocol import InternalVariable, MaterialState
 
 __all__ = ["ClotModel"]
 
@@ -83,27 +83,24 @@ class ClotModel:
         self.n_0S = params.n_0S
         self.n_fib = params.n_fib
         self.n_m = 1.0 - params.n_fib
-        self._time_step = None  # see material_state
-        # residual solid of broken points (f_res > 0)
+        self.rho_SR, self.rho_FR = params.rho_SR, params.rho_FR
+        # residual solid of broken points (f_res > 0): see ``residual_moduli``
         self.f_res = self.damage.f_res
-        self.mu_res = self.f_res * (self.n_fib * self.n_0S * params.mu_fib + self.n_m * params.mu_m)
-        self.lambda_res = self.f_res * (self.n_fib * params.lambda_fib + self.n_m * params.lambda_m)
+        self.mu_res, self.lambda_res = self.residual_moduli()
         # compaction barriers degraded by damage (the paper) or kept intact
         self.degrade_compaction = bool(params.degrade_compaction)
+        self._initial_moduli = None  # see initial_moduli
 
-    def material_state(self, F, Ybar, current: dict, committed: dict,
-                       implicit_damage: bool = True, dt=None) -> MaterialState:
+    def material_state(self, F, Ybar, current: dict, committed: dict, *, dt,
+                       implicit_damage: bool = True) -> MaterialState:
         """The state used in the finite-element forms of a time step: Cv^{-1} and lambda_fm
         at their current iterate (held fixed during a nonlinear solve), J_cp^e lagged, and
         d either as a function of the unknown Ybar (``implicit_damage``: damage is part of
         the Newton solve) or at its current iterate (updated by the return map between
         solves, like Cv^{-1} and lambda_fm). ``dt`` (time step, e.g. a ``fem.Constant``)
-        is needed by the viscous damage regularisation (``tau_d`` > 0). The broken-point
-        switch uses the committed damage, so it does not change during a solve."""
-        if dt is not None:
-            # remembered for callers of damage_from_driving_force that have no time step at
-            # hand, so that the return map built with these forms uses the same law
-            self._time_step = dt
+        is used by the viscous damage regularisation (``tau_d`` > 0); the return map gets
+        the same ``dt`` from ``make_return_map``. The broken-point switch uses the committed
+        damage, so it does not change during a solve."""
         if implicit_damage:
             d = self.damage_from_driving_force(Ybar, committed["d"], dt=dt)
         else:
@@ -125,7 +122,7 @@ class ClotModel:
         I1 = ufl.tr(F.T * F)
         Be = F * s.Cv_inv * F.T
         I1e = ufl.tr(Be)
-        Je = J * ufl.sqrt(_det_sym(s.Cv_inv))
+        Je = J * ufl.sqrt(ufl.det(s.Cv_inv))
         return I1, J, I1e, Je, Be
 
     # ------------------------------------------------------------------ energy
@@ -334,6 +331,11 @@ class ClotModel:
         Y_m = -ufl.diff(W_m, dv) / J
         return Y_fib, Y_m, self.damage.equivalent_driving_force(Y_fib, Y_m)
 
+    def damage_energy_release(self, s: MaterialState):
+        """Y^fib + Y^m (MPa)."""
+        Y_fib, Y_m, _ = self.driving_forces(s)
+        return Y_fib + Y_m
+
     def local_driving_force(self, s: MaterialState):
         return self.driving_forces(s)[2]
 
@@ -343,11 +345,9 @@ class ClotModel:
         return ufl.diff(self.energy(s, lam_fm=lv), lv), lv
 
     # ------------------------------------------------------------------ damage, nonlocal
-    def damage_from_driving_force(self, Ybar, d_n, dt=None):
-        """d(Ybar, d_n) in UFL; with the viscous regularisation (tau_d > 0) the time step is
-        ``dt`` or else the one last passed to ``material_state``."""
-        if dt is None:
-            dt = self._time_step
+    def damage_from_driving_force(self, Ybar, d_n, *, dt):
+        """d(Ybar, d_n) in UFL; ``dt`` is the time step of the viscous regularisation
+        (tau_d > 0; unused by the rate-independent law)."""
         return self.damage.damage_from_driving_force(Ybar, d_n, ufl_backend(), dt=dt)
 
     def regularization(self, d):
@@ -357,3 +357,110 @@ class ClotModel:
     # ------------------------------------------------------------------ fluid
     def permeability_of(self, J):
         return self.permeability(J)
+
+    def solid_fraction(self, J):
+        """n^S = n_0S / J."""
+        return self.n_0S / J
+
+    def mixture_density(self, J):
+        """n^S rho^SR + (1 - n^S) rho^FR (t/mm^3, per unit current volume)."""
+        n_S = self.solid_fraction(J)
+        return n_S * self.rho_SR + (1.0 - n_S) * self.rho_FR
+
+    # ------------------------------------------------------------------ the contract
+    def nonlocal_source(self, s: MaterialState, guard):
+        """Y of the Ybar equation: Y_eqv, capped with the fracture regularisation (f_res > 0)
+        and guarded against iterates beyond the compaction point.
+
+        Cap (f_res > 0): the local driving force is capped at Y_sat, beyond which d is
+        saturated (f < f_res/10), and breaking points hand it over to Y_sat with the
+        breaking weight w of their energy (w = 1: broken, residual solid, no Y of their own);
+        without the cap Y of a stretched crack band grows towards the 8-chain locking
+        (Y ~ 1e3-1e4) and dominates the residual without changing any d. The cap is C1: Y
+        below Y_sat - delta, Y_sat above Y_sat + delta, a parabola between (a hard cap is a
+        kink of the residual wherever Y crosses Y_sat); it is written with conditionals that
+        keep a NaN Y where w < 1 (Y is NaN beyond the compaction point or the locking
+        stretch, and that NaN is what makes the line search back out; min_value would
+        return Y_sat).
+
+        Guard: ``guard`` * sqrt(J - J_cp) (``guard`` a UFL zero UFL does not fold) is 0 for
+        J > J_cp and NaN below, so an iterate beyond the compaction point gives a NaN
+        residual and the line search backs out (the stress of the compaction term xi is
+        finite again below J_cp; only the energy, hence Y, is NaN there, and broken points
+        have no Y)."""
+        Y = self.local_driving_force(s)
+        Y_sat = self.saturated_driving_force
+        if Y_sat is not None:
+            delta = 0.05
+            smooth = Y - (Y - Y_sat + delta) ** 2 / (4.0 * delta)
+            capped = ufl.conditional(ufl.ge(Y, Y_sat + delta), Y_sat,
+                                     ufl.conditional(ufl.gt(Y, Y_sat - delta), smooth, Y))
+            w = self.breaking_weight_of(s)
+            Y = ufl.conditional(ufl.ge(w, 1.0), Y_sat, (1.0 - w) * capped + w * Y_sat)
+        J = ufl.det(s.F)
+        return Y + guard * ufl.sqrt(J - self.fibrin.J_cp)
+
+    def initial_moduli(self) -> tuple[float, float]:
+        """(mu_0, lambda_0), MPa: the small-strain moduli of the **intact, instantaneous**
+        solid skeleton at the initial state, i.e. the tangent at F = I of the energy W with
+        Cv^{-1} = I held fixed (the viscous branch not relaxed: I1e = I1, Je = J), lambda_fm =
+        1, d = 0 and the switches of the reference state; drained (the pore pressure, which
+        makes the undrained mixture incompressible, is not part of W).
+
+        For an isotropic W(I1, J) that is stress-free at F = I (W_J = -2 W_I1):
+            mu_0 = 2 W_I1,   lambda_0 = 4 W_I1I1 + 4 W_I1J + W_JJ + W_J,
+        with the derivatives of ``fibrin_energy`` + ``cell_energy`` by ``ufl.diff``, evaluated
+        at I1 = 3, J = 1. The chains' prestretch (Lambda_00 = lambda_sw0 > 1) makes mu_0 larger
+        than the linear combination n^fib n_0S (mu^fib + mu^e,fib) + n^m mu^m (x 1.5 for the
+        "middle" preset); tests/test_protocol.py checks both against finite differences of the
+        stress at a material point. Computed once."""
+        if self._initial_moduli is None:
+            from .evaluate import evaluate_scalar
+
+            I1, J = ufl.variable(ufl.as_ufl(3.0)), ufl.variable(ufl.as_ufl(1.0))
+            one, zero = ufl.as_ufl(1.0), ufl.as_ufl(0.0)
+            H_TCA, H_TC, _ = self.fibrin.switches(3.0, 1.0, 3.0)  # reference state (numpy)
+            H_TCA, H_TC = float(H_TCA), float(H_TC)
+            W = (self.fibrin_energy(I1, J, I1, J, one, zero, self.n_0S, H_TCA, H_TC)
+                 + self.cell_energy(I1, J, zero, H_TC))
+            W_1, W_J = ufl.diff(W, I1), ufl.diff(W, J)
+            W_11, W_1J, W_JJ = (evaluate_scalar(e) for e in (ufl.diff(W_1, I1),
+                                                              ufl.diff(W_1, J),
+                                                              ufl.diff(W_J, J)))
+            W_1, W_J = evaluate_scalar(W_1), evaluate_scalar(W_J)
+            self._initial_moduli = (2.0 * W_1, 4.0 * W_11 + 4.0 * W_1J + W_JJ + W_J)
+        return self._initial_moduli
+
+    def residual_moduli(self) -> tuple[float, float]:
+        """(mu_r, lambda_r), MPa: the moduli of the residual solid of the fracture
+        regularisation (``residual_energy``), a definition of that regularisation:
+
+            mu_r = f_res (n^fib n_0S mu^fib + n^m mu^m),  lambda_r = f_res (n^fib lambda_l^fib
+            + n^m lambda_l^m),
+
+        f_res times the linear combination of the equilibrium constants of the constituents
+        (of the order of, but not equal to, ``initial_moduli``: the fracture paths were
+        calibrated with these, so they stay as they are)."""
+        p = self.params
+        return (self.f_res * (self.n_fib * self.n_0S * p.mu_fib + self.n_m * p.mu_m),
+                self.f_res * (self.n_fib * p.lambda_fib + self.n_m * p.lambda_m))
+
+    @property
+    def critical_damage(self) -> float:
+        """d_cri: the damage bound of the damage law."""
+        return self.damage.d_cri
+
+    @property
+    def nonlocal_length(self) -> float:
+        """l_0 = sqrt(c_d0/beta_d) (mm)."""
+        return math.sqrt(self.damage.cd0_over_beta)
+
+    def parameter_dict(self) -> dict:
+        """The parameter set as a flat dict (``ClotParameters.to_dict``)."""
+        return self.params.to_dict()
+
+    def make_return_map(self, state, F, Ybar, dt):
+        """The local update of (d, Cv^{-1}, lambda_fm) (``clot_fenicsx.return_map``)."""
+        from ..return_map import ClotReturnMap
+
+        return ClotReturnMap(self, state, F, Ybar, dt)

@@ -58,6 +58,8 @@ class FibrinNetwork:
     Lambda_cri: float
     R_TC: float
     hbar_TC: float
+    phi: float  # MPa s, viscosity of the viscous flow of Be (phi^fib)
+    H_fm: float  # MPa s, viscosity of the monomer-stretch evolution
     swelling: str = "reference"
     switch_stretch: str = "dry"
     #: chain stretch ratio x = Lambda/sqrt(n) above which the chain entropy of the deformed
@@ -79,6 +81,8 @@ class FibrinNetwork:
             Lambda_cri=p.Lambda_cri,
             R_TC=p.R_TC,
             hbar_TC=p.hbar_TC,
+            phi=p.phi_fib,
+            H_fm=p.H_fm,
             swelling=p.swelling,
             switch_stretch=p.switch_stretch,
             x_ext=CHAIN_EXTENSION if p.f_res > 0 else None,

@@ -125,6 +125,12 @@ class MaterialModel(Protocol):
         such as ``guard * sqrt(J - J_cp)``, NaN beyond the compaction point."""
         ...
 
+    def damage_energy_release(self, s: MaterialState):
+        """The energy released per unit damage increase, Y^fib + Y^m = -(1/J) dW/dd (UFL,
+        MPa: per unit current volume; the crack measures' dissipation); None for a model
+        without damage."""
+        ...
+
     def initial_moduli(self) -> tuple[float, float]:
         """(mu_0, lambda_0) in MPa: the small-strain shear modulus and Lame constant of the
         model's solid at its initial state (see the implementations for which state)."""

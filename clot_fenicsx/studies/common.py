@@ -210,7 +210,7 @@ class Study:
 
     def run(self, case: Case) -> CaseResult:
         header = dict(self.metadata, demo=self.name, case=case.name,
-                      parameters=json.dumps(case.params.to_dict()))
+                      parameters=json.dumps(case.model().parameter_dict()))
         r = run_case(case, self.out, self.comm, prefix=f"{_sanitize(self.name)}_",
                      metadata=header, progress=self.progress)
         self.results.append(r)
