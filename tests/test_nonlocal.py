@@ -55,6 +55,9 @@ class PrescribedDrivingForce:
     def local_driving_force(self, s):
         return self.Y
 
+    def nonlocal_source(self, s, guard):
+        return self.Y
+
     def regularization(self, d):
         return ufl.as_ufl(self.l2)
 

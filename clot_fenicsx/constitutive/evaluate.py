@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import ufl
 from ufl.algorithms import expand_derivatives
-from ufl.classes import Condition, ScalarValue
+from ufl.algorithms.apply_algebra_lowering import apply_algebra_lowering
+from ufl.classes import Condition, FormArgument, GeometricQuantity, ScalarValue
 from ufl.corealg.map_dag import map_expr_dag
 from ufl.corealg.multifunction import MultiFunction
 
@@ -19,12 +20,12 @@ __all__ = ["evaluate_scalar"]
 
 
 class _ToLiteral(MultiFunction):
-    """Each node rebuilt from literal operands and replaced by its value (conditions stay
-    conditions of literals)."""
+    """Each scalar node without free indices rebuilt from literal operands and replaced by
+    its value; conditions, tensors and indexed nodes stay nodes of literals."""
 
     def terminal(self, o):
-        if not isinstance(o, (ScalarValue, ufl.classes.Zero, ufl.classes.Label)):
-            raise ValueError(f"cannot evaluate {type(o).__name__} {o!s}: only numbers")
+        if isinstance(o, (FormArgument, GeometricQuantity)):
+            raise ValueError(f"cannot evaluate {type(o).__name__} {o!s}: numbers only")
         return o
 
     def variable(self, o, expression, label):
@@ -32,15 +33,16 @@ class _ToLiteral(MultiFunction):
 
     def expr(self, o, *operands):
         new = o._ufl_expr_reconstruct_(*operands)
-        if isinstance(new, (Condition, ScalarValue)):
+        if (isinstance(new, (Condition, ScalarValue)) or new.ufl_shape != ()
+                or new.ufl_free_indices):
             return new
         return ufl.classes.FloatValue(float(new(())))
 
 
 def evaluate_scalar(expr) -> float:
-    """The value of the scalar UFL expression ``expr`` built from numbers only (derivatives
-    of ``ufl.variable``\\ s are expanded first)."""
-    expr = expand_derivatives(ufl.as_ufl(expr))
+    """The value of the scalar UFL expression ``expr`` built from numbers only (compound
+    tensor operations are lowered and derivatives of ``ufl.variable``\\ s expanded first)."""
+    expr = expand_derivatives(apply_algebra_lowering(ufl.as_ufl(expr)))
     if expr.ufl_shape != ():
         raise ValueError(f"evaluate_scalar: shape {expr.ufl_shape}, expected a scalar")
     return float(map_expr_dag(_ToLiteral(), expr))
