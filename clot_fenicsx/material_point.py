@@ -125,6 +125,11 @@ class MaterialPoint:
     ``F`` (3x3), ``Ybar`` and ``dt`` are ``fem.Constant``\ s; :meth:`solve` runs the staggered
     local iteration for the F and dt set, starting from the committed state; :meth:`commit`
     accepts it. Every Expression is compiled once, in the constructor.
+
+    The state, the stress and the return map come from the model's ``MaterialModel`` members
+    (``internal_variables``, ``material_state`` with the point's ``dt``,
+    ``make_return_map``); the CSV's driving forces, monomer force, switches and W_neq from
+    the ``ClotModel``'s own diagnostics.
     """
 
     def __init__(self, params, *, model=None, tol: float = 1e-10, max_stagger: int = 100):

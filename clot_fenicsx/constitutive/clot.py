@@ -16,7 +16,7 @@ crosses it: the stress of xi is finite again below J_cp, only the energy is NaN)
 not drive damage (Y^i lacks its contribution), and intact points (f = 1) are unchanged.
 
 With ``f_res`` > 0, damaged points hand their energy over to a residual solid
-(``residual_energy``): a neo-Hookean solid with f_res times the intact initial moduli (its
+(``residual_energy``): a neo-Hookean solid with the moduli ``residual_moduli`` (its
 tangent never vanishes, so an opened crack keeps the Jacobian regular), plus the intact
 equilibrium compaction barriers,
 
@@ -24,8 +24,10 @@ equilibrium compaction barriers,
 
 s = 0 while f^fib >= 2 f_res, 1 once f^fib <= f_res/2 (*broken*), C1 in between, so that the
 stress is a smooth function of d (hence of the Newton unknowns, d being implicit in Ybar);
-mu_0 = n^fib n_0S mu^fib + n^m mu^m and lambda_0 = n^fib lambda_l^fib + n^m lambda_l^m
-(of the order of the intact initial moduli). At points broken in the *committed* state
+(mu_r, lambda_r) = f_res (n^fib n_0S mu^fib + n^m mu^m, n^fib lambda_l^fib + n^m lambda_l^m):
+f_res times the linear combination of the constituents' equilibrium constants, a definition
+of this regularisation (of the order of, but not equal to, the small-strain moduli
+``initial_moduli`` of the intact solid, 0.38 and 0.56 of them for the "middle" preset). At points broken in the *committed* state
 (``MaterialState.d_switch``, fixed during a Newton solve) the fibrin and cell energies are
 evaluated at the undeformed invariants (I1 = I1e = 3, J = Je = 1) and multiplied by 0, so
 that the 8-chain locking singularity of a fully opened crack is never evaluated
@@ -227,8 +229,8 @@ class ClotModel:
         return self._intact(ds, H_TC, W, 0.0)
 
     def residual_energy(self, I1, J, H_TCA):
-        """W of broken points: a soft compressible solid with f_res times the intact initial
-        moduli (mu_r, lambda_r) = f_res (mu_0, lambda_0),
+        """W of broken points: a soft compressible solid with the moduli (mu_r, lambda_r) of
+        ``residual_moduli`` (f_res times the constituents' linear equilibrium moduli),
 
             W_res = mu_r (I1 - 3 - 2 ln J) / 2 + lambda_r ln^2 J / 2 + X(J),
 

@@ -4,7 +4,7 @@ swelling stretch, compaction point and tension-compression asymmetry
 
 All energies are per unit *reference mixture volume* (W = rho_0S^S psi, MPa) and are
 damage-free; the fibrin fraction n^fib, the damage function f^fib and H_TCA are applied
-by the composition in ``constitutive/__init__.py``.
+by the composition in ``constitutive/clot.py`` (``ClotModel``).
 
 Stretches (MODEL-NOTES item 4):
     lambda_md   = sqrt(I1/3)                 mechanical 8-chain stretch
