@@ -27,7 +27,6 @@ from clot_fenicsx.constitutive import (
     ClotModel,
     InternalVariable,
     MaterialModel,
-    MaterialState,
     NeoHookeanSolid,
 )
 from clot_fenicsx.constitutive.evaluate import evaluate_scalar
@@ -236,10 +235,10 @@ def test_material_point_with_the_demos_failure_regularisation(point):
 
 # ------------------------------------------------------------------ no internal variables
 def test_neo_hookean_has_no_return_map_and_a_coupled_problem_runs():
+    from helpers import tagged_rectangle
+
     from clot_fenicsx.boundary import Displacement, Drained
     from clot_fenicsx.simulation import CoupledProblem, Simulation, TimeStepping
-
-    from helpers import tagged_rectangle
 
     model = NeoHookeanSolid(mu=0.01, lmbda=0.02, k=1e-2)
     assert model.make_return_map(None, None, None, None) is None

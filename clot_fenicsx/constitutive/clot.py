@@ -27,7 +27,8 @@ stress is a smooth function of d (hence of the Newton unknowns, d being implicit
 (mu_r, lambda_r) = f_res (n^fib n_0S mu^fib + n^m mu^m, n^fib lambda_l^fib + n^m lambda_l^m):
 f_res times the linear combination of the constituents' equilibrium constants, a definition
 of this regularisation (of the order of, but not equal to, the small-strain moduli
-``initial_moduli`` of the intact solid, 0.38 and 0.56 of them for the "middle" preset). At points broken in the *committed* state
+``initial_moduli`` of the intact solid, 0.38 and 0.56 of them for the "middle" preset).
+At points broken in the *committed* state
 (``MaterialState.d_switch``, fixed during a Newton solve) the fibrin and cell energies are
 evaluated at the undeformed invariants (I1 = I1e = 3, J = Je = 1) and multiplied by 0, so
 that the 8-chain locking singularity of a fully opened crack is never evaluated

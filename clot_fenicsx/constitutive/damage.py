@@ -26,7 +26,8 @@ past the peak force"); both are off with ``tau_d = 0`` and ``f_res = 0`` (the de
   d_cri asymptotically, so such points keep a fraction f of chains stretched towards the
   8-chain locking stretch by the crack opening, i.e. a vanishing but singular stiffness.
   Their energy is handed over to a soft residual solid with f_res times the constituents'
-  linear moduli (``ClotModel.residual_moduli``, ``ClotModel.residual_energy``) with the breaking weight s(d) of ``breaking_weight``
+  linear moduli (``ClotModel.residual_moduli``, ``ClotModel.residual_energy``) with the
+  breaking weight s(d) of ``breaking_weight``
   (0 for f >= 2 f_res, 1 for f <= f_res/2, C1 in between), and their driving force to
   the saturated value Y_sat. The hand-over is a smooth function of d, hence of the Newton
   unknowns: a switch by a threshold (a jump of the stress when d crosses it) makes the
