@@ -8,7 +8,7 @@ lambda_fm), on a one-cell quadrilateral mesh on ``MPI.COMM_SELF`` with one quadr
 The deformation gradient F and the nonlocal driving force Ybar are ``fem.Constant``\ s, so
 there is no second copy of the model.
 
-Load case (MODEL-NOTES, "Homogeneous material-point cases"): F = diag(lambda, lambda2, 1),
+Load case (docs/model.md, "Material-point driver"): F = diag(lambda, lambda2, 1),
 lambda(t) = 1 + R t from rest, with
 
 * ``undrained``: J = 1, lambda2 = 1/lambda; the pore pressure makes the lateral total stress
@@ -125,6 +125,11 @@ class MaterialPoint:
     ``F`` (3x3), ``Ybar`` and ``dt`` are ``fem.Constant``\ s; :meth:`solve` runs the staggered
     local iteration for the F and dt set, starting from the committed state; :meth:`commit`
     accepts it. Every Expression is compiled once, in the constructor.
+
+    The state, the stress and the return map come from the model's ``MaterialModel`` members
+    (``internal_variables``, ``material_state`` with the point's ``dt``,
+    ``make_return_map``); the CSV's driving forces, monomer force, switches and W_neq from
+    the ``ClotModel``'s own diagnostics.
     """
 
     def __init__(self, params, *, model=None, tol: float = 1e-10, max_stagger: int = 100):
@@ -134,7 +139,6 @@ class MaterialPoint:
 
         from clot_fenicsx import compat
         from clot_fenicsx.constitutive import ClotModel, MaterialState
-        from clot_fenicsx.return_map import ClotReturnMap
         from clot_fenicsx.state import InternalState, QuadratureLayout
 
         self.params = params
@@ -148,7 +152,7 @@ class MaterialPoint:
         self.F = fem.Constant(self.mesh, np.eye(3))
         self.Ybar = fem.Constant(self.mesh, 0.0)
         self.dt = fem.Constant(self.mesh, 0.0)
-        self.return_map = ClotReturnMap(self.model, self.state, self.F, self.Ybar, self.dt)
+        self.return_map = self.model.make_return_map(self.state, self.F, self.Ybar, self.dt)
         self._slope = None  # last secant slope of the drained lateral-stress equation
 
         m, cur, com = self.model, self.state.current, self.state.committed
@@ -184,12 +188,9 @@ class MaterialPoint:
 
     def reset(self) -> None:
         """Back to the undeformed rest state (F = I, Be = I, lambda_fm = 1, d = 0, Ybar = 0)."""
-        initial = {"identity": lambda shape: np.eye(shape[0]), "one": lambda shape: 1.0,
-                   "zero": lambda shape: 0.0}
         lay = self.layout
         for name, spec in self.state.specs.items():
-            value = np.broadcast_to(initial[spec.initial](spec.shape),
-                                    (lay.num_points, *spec.shape))
+            value = spec.initial_value(lay.num_points)
             lay.set(self.state.current[name], spec.shape, value)
             lay.set(self.state.committed[name], spec.shape, value)
         self.set_F(np.eye(3))
@@ -251,8 +252,9 @@ class MaterialPoint:
         (T_E,22 increases with lambda2); every trial starts from the committed state."""
         from clot_fenicsx.return_map import ReturnMapError
 
-        ftol = 1e-12 * max(self.params.mu_fib, self.params.mu_m)
-        lo_limit = self.params.J_cp / lam  # J > J_cp: compaction point
+        fibrin, cells = self.model.fibrin, self.model.cells
+        ftol = 1e-12 * max(fibrin.mu, cells.mu)
+        lo_limit = fibrin.J_cp / lam  # J > J_cp: compaction point
 
         def g(x):
             """(T_E,22, values) or None if the trial state is inadmissible (NaN, no return)."""

@@ -60,8 +60,8 @@ def test_plane_strain_compression_is_rotated_tension(point):
 
 
 def test_monomer_stretch_frozen_when_fibres_compressed(point):
-    """The switches at Lambda_0 = lambda_sw lambda_md < 1 (switch_stretch = 'dry', MODEL-NOTES
-    items 4, 9): reachable only with swelling = 'current' (with lambda_sw at n_0S, J > J_cp
+    """The switches at Lambda_0 = lambda_sw lambda_md < 1 (switch_stretch = 'dry', docs/model.md
+    readings 4, 9): reachable only with swelling = 'current' (with lambda_sw at n_0S, J > J_cp
     implies Lambda_0 > 1; the default reading 'as_formed' is tested in test_compression). In
     plane-strain biaxial compression F = diag(s, s, 1), once Lambda_0 < 1: lambda_fm stays at
     its last value although dW/dlambda_fm != 0 (H = 0), and the fibrin no longer drives damage
@@ -99,8 +99,8 @@ def test_monomer_stretch_grows_in_tension(point):
 # ------------------------------------------------------------------ damage
 def test_damage_threshold_irreversible_bounded(point):
     """b_S = 2.5 (plate example): d = 0 while Y_eqv <= 1; d never decreases along
-    load-unload-reload; d = d_cri (1 - exp(-b <max_history Ybar - 1>)) (max rule, MODEL-NOTES
-    item 8, with Ybar = Y_eqv at a homogeneous point); d < d_cri."""
+    load-unload-reload; d = d_cri (1 - exp(-b <max_history Ybar - 1>)) (max rule, docs/model.md
+    reading 8, with Ybar = Y_eqv at a homogeneous point); d < d_cri."""
     p = preset("middle").replace(b_S=2.5)
     t, lam = ramp([1.0, 2.5, 1.4, 3.5], 1 / 30)
     r = run_history(p, "undrained", t, lam, point=point(p))

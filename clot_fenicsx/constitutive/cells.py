@@ -1,5 +1,5 @@
 r"""Blood cells: compressible neo-Hookean solid with compaction point
-(paper equ:free_energy_cell_eq_damage_free, equ:XI_lambda_cp_cell; MODEL-NOTES item 13,
+(paper equ:free_energy_cell_eq_damage_free, equ:XI_lambda_cp_cell; docs/model.md reading 13,
 taken literally: mu^m and lambda_l^m are not multiplied by n_0S, volumetric part
 ln^2 J / 2 + xi).
 

@@ -60,6 +60,6 @@ def fibrin_volumetric(J, J_cp, lambda_l, m=NUMPY):
 
 
 def cell_volumetric(J, J_cp, lambda_l, m=NUMPY):
-    """Blood-cell volumetric term lambda_cp^m [ ln^2 J / 2 + xi(J) ] (MODEL-NOTES item 13)."""
+    """Blood-cell volumetric term lambda_cp^m [ ln^2 J / 2 + xi(J) ] (docs/model.md reading 13)."""
     lnJ = m.ln(J)
     return compaction_lame(lambda_l, J_cp) * (0.5 * lnJ * lnJ + compaction_xi(J, J_cp, m))

@@ -4,14 +4,14 @@ r"""Damage of the solid skeleton (paper Section 2.5.2 and 2.5.3).
 * equivalent driving force (equ:equivalent_driving_force), dimensionless:
       Y_eqv = Y^fib / ((n^fib)^hbar Y_0^fib) + varpi Y^m / ((n^m)^hbar Y_0^m)
   with Y^i = -rho^S d psi^i/d d (MPa) obtained by automatic differentiation of the
-  energy with respect to d (MODEL-NOTES items 6, 7: rho^S = rho_0S/J, Y carries 1/d_cri).
+  energy with respect to d (docs/model.md readings 6, 7: rho^S = rho_0S/J, Y carries 1/d_cri).
 * integrated damage law (equ:dam_model) driven by the nonlocal Ybar, made irreversible
-  by d_{n+1} = max(d_n, d(Ybar_{n+1})) (MODEL-NOTES item 8):
+  by d_{n+1} = max(d_n, d(Ybar_{n+1})) (docs/model.md reading 8):
       d(Ybar) = d_cri [1 - exp(-b^S <Ybar - 1>)]
 * interaction function t(d~) (equ:modified_Sigmoid_1_sim_sym), t(0) = 1, t(1) = t_min,
-  and the evolving regularisation c_d = c_d0 t (equ:evolving_regularization_para).
+  and the evolving regularization c_d = c_d0 t (equ:evolving_regularization_para).
 
-Two numerical regularisations of failure, not in the paper (docs/parameters.md, "Loading
+Two softening controls, not in the paper (docs/parameters.md, "Loading
 past the peak force"); both are off with ``tau_d = 0`` and ``f_res = 0`` (the defaults):
 
 * ``tau_d`` > 0: viscous (Duvaut-Lions) damage, d' = <d_inf(Ybar) - d>/tau_d, with d_inf the
@@ -25,8 +25,9 @@ past the peak force"); both are off with ``tau_d = 0`` and ``f_res = 0`` (the de
   fibrin: f^fib = f^m = 1 - d/d_cri) is *breaking*: the paper's law only approaches
   d_cri asymptotically, so such points keep a fraction f of chains stretched towards the
   8-chain locking stretch by the crack opening, i.e. a vanishing but singular stiffness.
-  Their energy is handed over to a soft residual solid with f_res times the intact moduli
-  (``ClotModel.residual_energy``) with the breaking weight s(d) of ``breaking_weight``
+  Their energy is handed over to a soft residual solid with f_res times the constituents'
+  linear moduli (``ClotModel.residual_moduli``, ``ClotModel.residual_energy``) with the
+  breaking weight s(d) of ``breaking_weight``
   (0 for f >= 2 f_res, 1 for f <= f_res/2, C1 in between), and their driving force to
   the saturated value Y_sat. The hand-over is a smooth function of d, hence of the Newton
   unknowns: a switch by a threshold (a jump of the stress when d crosses it) makes the
@@ -55,7 +56,7 @@ class Damage:
     a_t: float
     cd0_over_beta: float  # mm^2
     evolving_regularization: bool = True
-    tau_d: float = 0.0  # s, viscous regularisation (0: rate-independent, the paper)
+    tau_d: float = 0.0  # s, viscous damage, softening control (0: rate-independent, the paper)
     f_res: float = 0.0  # residual stiffness / broken-point threshold (0: off)
 
     @classmethod
@@ -100,7 +101,7 @@ class Damage:
 
     def damage_from_driving_force(self, Ybar, d_n, m=NUMPY, dt=None):
         """d_{n+1} = max(d_n, d_inf(Ybar)) (rate-independent, tau_d = 0), or with the viscous
-        regularisation d_n + dt/(tau_d + dt) <d_inf(Ybar) - d_n> (tau_d > 0: needs the time
+        damage d_n + dt/(tau_d + dt) <d_inf(Ybar) - d_n> (tau_d > 0: needs the time
         step ``dt``, a number or a UFL expression / ``fem.Constant``)."""
         d_inf = self.equilibrium_damage(Ybar, m)
         if not self.viscous:

@@ -1,12 +1,12 @@
 r"""Fibrin network: extended Arruda-Boyce 8-chain model with protein unfolding,
 swelling stretch, compaction point and tension-compression asymmetry
-(paper Section 3.1; MODEL-NOTES items 2-5, 12, 14).
+(paper Section 3.1; docs/model.md readings 2-5, 12, 14).
 
 All energies are per unit *reference mixture volume* (W = rho_0S^S psi, MPa) and are
 damage-free; the fibrin fraction n^fib, the damage function f^fib and H_TCA are applied
-by the composition in ``constitutive/__init__.py``.
+by the composition in ``constitutive/clot.py`` (``ClotModel``).
 
-Stretches (MODEL-NOTES item 4):
+Stretches (docs/model.md reading 4):
     lambda_md   = sqrt(I1/3)                 mechanical 8-chain stretch
     lambda_sw   = n_0S^(-1/3)  (default)     swelling stretch, or (n_0S/J)^(-1/3) ("current")
     Lambda_0    = lambda_sw lambda_md        rigid-monomer fibre stretch r/r_0 (dry length r_0)
@@ -39,7 +39,7 @@ from .backend import NUMPY
 from .compaction import fibrin_volumetric
 from .langevin import chain_entropy_extended, chain_entropy_term
 
-#: Chain stretch ratio above which the fracture regularisation (f_res > 0) extends the chain
+#: Chain stretch ratio above which the softening control (f_res > 0) extends the chain
 #: entropy by its Taylor polynomial instead of letting it lock (docs/fracture.md). Intact
 #: material stays far below it (x ~ 0.1-0.3 at the force maxima of the demos).
 CHAIN_EXTENSION = 0.9
@@ -58,11 +58,13 @@ class FibrinNetwork:
     Lambda_cri: float
     R_TC: float
     hbar_TC: float
+    phi: float  # MPa s, viscosity of the viscous flow of Be (phi^fib)
+    H_fm: float  # MPa s, viscosity of the monomer-stretch evolution
     swelling: str = "reference"
     switch_stretch: str = "dry"
     #: chain stretch ratio x = Lambda/sqrt(n) above which the chain entropy of the deformed
     #: state is extended by its Taylor polynomial (no locking); None: the paper's chain. Set
-    #: with the fracture regularisation (f_res > 0, docs/fracture.md)
+    #: with the softening control (f_res > 0, docs/fracture.md)
     x_ext: float | None = None
 
     @classmethod
@@ -79,6 +81,8 @@ class FibrinNetwork:
             Lambda_cri=p.Lambda_cri,
             R_TC=p.R_TC,
             hbar_TC=p.hbar_TC,
+            phi=p.phi_fib,
+            H_fm=p.H_fm,
             swelling=p.swelling,
             switch_stretch=p.switch_stretch,
             x_ext=CHAIN_EXTENSION if p.f_res > 0 else None,

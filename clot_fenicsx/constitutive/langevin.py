@@ -86,7 +86,7 @@ def chain_entropy_extended(Lam, n, x_ext, m=NUMPY):
 
         chi_ext(x) = chi(x_e) + n beta_e (x - x_e) + n/(2 L'(beta_e)) (x - x_e)^2.
 
-    Used for the fibrin chains of the fracture regularisation (``f_res`` > 0): in an opening
+    Used for the fibrin chains of the softening control (``f_res`` > 0): in an opening
     crack the remaining chains of breaking points are stretched towards locking (x -> 1,
     chi -> infinity), where no Newton iterate could be evaluated (docs/fracture.md).
     ``x_ext = None``: the chain term itself. Returns chi only."""

@@ -3,7 +3,7 @@ r"""Fluid-fraction dependent permeability (paper equ:permeability, extended Davi
     k = D_eqv^2 / (64 (1 - n_F)^1.5 [1 + 56 (1 - n_F)^3] eta_F)
     D_eqv = 2 { 1/([n^fib (1-n_F)]^(-1/3) D_fib) + 1/([n^m (1-n_F)]^(-1/3) D_m) }^(-1)
 
-with 1 - n_F = n^S = n_0S / J.  Units: D in mm, eta_F in MPa s (MODEL-NOTES item 11),
+with 1 - n_F = n^S = n_0S / J.  Units: D in mm, eta_F in MPa s (docs/model.md reading 11),
 k in mm^2/(MPa s) (= mm^4/(N s)), the Darcy flux being w_F = -k grad p.
 """
 

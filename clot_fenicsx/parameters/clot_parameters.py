@@ -318,7 +318,7 @@ class ClotParameters:
     # ---- documentation ---------------------------------------------------------------
     def fields_table(self, *, derived: bool = True) -> list["ParameterRow"]:
         """One row per field (and per derived quantity if ``derived``); the command line
-        prints them with :func:`clot_fenicsx.commands.params.format_table`."""
+        prints them with ``format_table`` of ``clot_fenicsx/commands/params.py``."""
         names = _FIELD_NAMES + (DERIVED if derived else ())
         rows = []
         for name in names:
