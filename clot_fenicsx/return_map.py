@@ -238,23 +238,33 @@ class ClotReturnMap:
     def update(self) -> ReturnMapStats:
         """One local pass; returns stats with the max change of the internal variables."""
         st = self.state
-        lay = st.layout
         dt = float(self.dt.value)
-        fibrin = self.model.fibrin
         old = {k: st.get(k) for k in ("Cv_inv", "lam_fm", "d")}
 
         pre = np.ascontiguousarray(self._pre().T)  # component-major
         Finv, Be_tr = pre[0:9], pre[9:18]
         d_new, H_unf, Lam0_sq = pre[18], pre[19], pre[20]
         st.set("d", d_new)
+        Cv_inv, it_be = self._viscous_update(Finv, Be_tr, dt)
+        st.set("Cv_inv", Cv_inv)
+        lam, it_l = self._monomer_update(old["lam_fm"], H_unf > 0.5, Lam0_sq, dt)
+        st.set("lam_fm", lam)
 
-        # --- viscous corrector (exponential map) ---
+        new = {"Cv_inv": Cv_inv, "lam_fm": lam, "d": d_new}
+        change = self._global_max(np.array([np.max(np.abs(new[k] - v), initial=0.0)
+                                             for k, v in old.items()]))
+        self.stats = ReturnMapStats(it_be, it_l, change)
+        return self.stats
+
+    def _viscous_update(self, Finv, Be_tr, dt):
+        """The viscous corrector (exponential map) from the elastic trial ``Be_tr``: the new
+        Cv^{-1} (rejected if beyond the compaction point) and the iterations it took."""
         b_tr, Q = _symmetric_eigen(Be_tr, _is_plane(Finv, Be_tr))
         bad = np.any(b_tr <= 0.0) or not np.all(np.isfinite(b_tr))
         if self._global_max(np.array([1.0 if bad else 0.0])) > 0.0:
             raise ReturnMapError("elastic trial tensor Be_tr is not positive definite")
         eps_tr = 0.5 * np.log(b_tr)
-        c = dt / fibrin.phi
+        c = dt / self.model.fibrin.phi
         # initial guess: the viscous correction of the last update (the previous staggered
         # pass or step), which is much closer than the elastic predictor; if Newton fails
         # from there, it starts again from the predictor
@@ -281,15 +291,17 @@ class ClotReturnMap:
                 f"viscous volume change J_v = {worst:.6g} <= n_0S = {self.model.n_0S:g}: the "
                 f"intermediate configuration is beyond the compaction point "
                 f"(J_cp^e = n_0S/J_v >= 1)")
-        st.set("Cv_inv", Cv_inv)
+        return Cv_inv, it_be
 
-        # --- monomer stretch (backward Euler) ---
+    def _monomer_update(self, lam_old, unfolding, Lam0_sq, dt):
+        """Backward Euler for the monomer stretch lambda_fm at the points where fibres unfold
+        (``unfolding``), bounded below by 1 and by the locking stretch; returns the new
+        lambda_fm and the Newton iterations."""
+        st, lay, fibrin = self.state, self.state.layout, self.model.fibrin
         lam_n = st.get("lam_fm", committed=True)
-        lam = np.maximum(old["lam_fm"], 1.0)
+        lam = np.maximum(lam_old, 1.0)
         cl = dt / fibrin.H_fm
         sqrt_n = fibrin.n_monomer**0.5
-        it_l = 0
-        unfolding = H_unf > 0.5
         for it_l in range(1, self.max_iterations + 1):
             lay.set(self._lam, (), lam)
             out = self._mono()
@@ -314,20 +326,12 @@ class ClotReturnMap:
             step = r / jac
             size = self._global_max(np.abs(step))
             if size < self.tol:
-                break
+                return lam, it_l
             newton = lam - step
             lam = np.maximum(newton, lower)
             # quadratic convergence: the next correction would be ~ size^2 < tol, so stop
             # without evaluating again (unless a bound cut this step somewhere)
             if size < self._quadratic_exit and self._global_max(np.abs(lam - newton)) == 0.0:
-                break
-        else:
-            raise ReturnMapError(
-                f"monomer-stretch update did not converge in {self.max_iterations} iterations")
-        st.set("lam_fm", lam)
-
-        new = {"Cv_inv": Cv_inv, "lam_fm": lam, "d": d_new}
-        change = self._global_max(np.array([np.max(np.abs(new[k] - v), initial=0.0)
-                                             for k, v in old.items()]))
-        self.stats = ReturnMapStats(it_be, it_l, change)
-        return self.stats
+                return lam, it_l
+        raise ReturnMapError(
+            f"monomer-stretch update did not converge in {self.max_iterations} iterations")

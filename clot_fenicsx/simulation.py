@@ -337,7 +337,6 @@ class Simulation:
         otherwise the status is "completed" at t_end. Raises :class:`SimulationError` when a
         step fails after all cut-backs (everything accepted before stays written)."""
         st = self.stepping
-        dt_max = st.dt_max or st.dt
         # each step may be cut max_cutbacks times from where it started, so that dt can keep
         # shrinking over several steps (a running crack); never below dt_min (default: 1e-6
         # of the first dt)
@@ -347,69 +346,26 @@ class Simulation:
             breaks = sorted({float(bt) for c in self.problem.dirichlet.conditions
                              if getattr(c, "path", None) for bt, _ in c.path})
             while self.t < st.t_end * (1 - 1e-12):
-                t, dt, step = self.t, self.dt, self.step
-                dt_try = min(dt, st.t_end - t)
+                t, step = self.t, self.step
+                dt_try = min(self.dt, st.t_end - t)
                 # land exactly on the kinks of piecewise-linear load paths
                 nxt = [bt for bt in breaks if bt > t * (1 + 1e-12) + 1e-15]
                 if nxt and t + dt_try > nxt[0]:
                     dt_try = nxt[0] - t
-                cut = 0  # failures of this step
-                repeats = 0  # repetitions for a too large damage increment
-                limited = False
-                while True:
-                    t0 = time.perf_counter()
-                    try:
-                        its, passes = self.try_step(t + dt_try, dt_try)
-                        dd = self._damage_increment()
-                        lim = st.damage_increment
-                        if (lim is not None and dd > lim and dt_try / 2 >= dt_min
-                                and repeats < MAX_DAMAGE_REPEATS):
-                            # too much damage in one step: repeat it with a smaller dt
-                            self._restore()
-                            repeats += 1
-                            limited = True
-                            new = dt_try * max(0.25, 0.8 * lim / dd)
-                            if self.comm.rank == 0:
-                                log.info("step %d: damage increment %.3g > %.3g; dt %.3g -> %.3g",
-                                         step + 1, dd, lim, dt_try, new)
-                            dt_try = new
-                            continue
-                        break
-                    except StepInterrupted:
-                        self._restore()
-                        self.status = "interrupted"
-                        return self.records
-                    except (SolverError, ReturnMapError) as err:
-                        cut += 1
-                        if cut > st.max_cutbacks or dt_try / 2 < dt_min * (1 - 1e-12):
-                            # where and how the last iterate failed, before the roll-back
-                            where = failure_summary(self.problem)
-                            self._restore()
-                            self.status = "failed"
-                            raise SimulationError(
-                                f"step {step + 1} at t = {t + dt_try:.6g} s (load-point "
-                                f"displacement {self._loaded_displacement(t + dt_try):.6g}) "
-                                f"failed after {cut - 1} time-step cut-backs "
-                                f"(dt = {dt_try:.3g} s): {err}; {where}. The results up to "
-                                f"t = {t:.6g} s (step {step}) are kept"
-                            ) from err
-                        self._restore()
-                        if self.comm.rank == 0:
-                            log.warning("step %d: %s; cutting dt to %.3g", step + 1, err,
-                                        dt_try / 2)
-                        dt_try /= 2
+                try:
+                    attempt = self._attempt_step(t, dt_try, step, dt_min)
+                except StepInterrupted:
+                    self._restore()
+                    self.status = "interrupted"
+                    return self.records
+                its, passes, dd, dt_try, cut, repeats, t0 = attempt
                 self.cutbacks += cut
                 step += 1
                 t += dt_try
-                if cut == 0 and repeats == 0 and its <= st.easy_iterations * passes:
-                    dt = min(dt_try * st.growth, dt_max)
-                else:
-                    dt = dt_try
-                if st.damage_increment is not None and dd > 0:
-                    # aim the next step at 0.8 x the limit (damage increments scale ~ dt)
-                    dt = min(dt, max(dt_try * 0.8 * st.damage_increment / dd, dt_min))
-                    if limited and self.comm.rank == 0:
-                        log.info("step %d: accepted with damage increment %.3g", step, dd)
+                dt = self._next_dt(dt_try, its, passes, dd, easy=cut == 0 and repeats == 0,
+                                   dt_min=dt_min)
+                if repeats and self.comm.rank == 0:
+                    log.info("step %d: accepted with damage increment %.3g", step, dd)
                 # the loop state is that of the accepted step before anyone looks at it
                 self.t, self.dt, self.step = t, dt, step
                 rec = self.accept(step, t, dt_try, its, passes, time.perf_counter() - t0)
@@ -422,6 +378,66 @@ class Simulation:
         finally:
             self.close()
         return self.records
+
+    def _attempt_step(self, t, dt_try, step, dt_min):
+        """Solve the step from t, cutting dt after a failure (at most ``max_cutbacks`` times,
+        never below ``dt_min``) and repeating it with a smaller dt while the damage increment
+        exceeds its limit. Returns (SNES iterations, staggered passes, damage increment, the
+        dt taken, cut-backs, repeats, the start time of the accepted attempt); raises
+        :class:`SimulationError` (state rolled back to t) when the step cannot be solved,
+        and lets :class:`StepInterrupted` through."""
+        st = self.stepping
+        cut = 0  # failures of this step
+        repeats = 0  # repetitions for a too large damage increment
+        while True:
+            t0 = time.perf_counter()
+            try:
+                its, passes = self.try_step(t + dt_try, dt_try)
+            except (SolverError, ReturnMapError) as err:
+                cut += 1
+                if cut > st.max_cutbacks or dt_try / 2 < dt_min * (1 - 1e-12):
+                    # where and how the last iterate failed, before the roll-back
+                    where = failure_summary(self.problem)
+                    self._restore()
+                    self.status = "failed"
+                    raise SimulationError(
+                        f"step {step + 1} at t = {t + dt_try:.6g} s (load-point "
+                        f"displacement {self._loaded_displacement(t + dt_try):.6g}) "
+                        f"failed after {cut - 1} time-step cut-backs "
+                        f"(dt = {dt_try:.3g} s): {err}; {where}. The results up to "
+                        f"t = {t:.6g} s (step {step}) are kept"
+                    ) from err
+                self._restore()
+                if self.comm.rank == 0:
+                    log.warning("step %d: %s; cutting dt to %.3g", step + 1, err, dt_try / 2)
+                dt_try /= 2
+                continue
+            dd = self._damage_increment()
+            lim = st.damage_increment
+            if (lim is not None and dd > lim and dt_try / 2 >= dt_min
+                    and repeats < MAX_DAMAGE_REPEATS):
+                # too much damage in one step: repeat it with a smaller dt
+                self._restore()
+                repeats += 1
+                new = dt_try * max(0.25, 0.8 * lim / dd)
+                if self.comm.rank == 0:
+                    log.info("step %d: damage increment %.3g > %.3g; dt %.3g -> %.3g",
+                             step + 1, dd, lim, dt_try, new)
+                dt_try = new
+                continue
+            return its, passes, dd, dt_try, cut, repeats, t0
+
+    def _next_dt(self, dt_try, its, passes, dd, *, easy: bool, dt_min: float) -> float:
+        """The next step's dt: grown by ``growth`` (up to dt_max) after an easy step (no
+        cut-back or repeat, at most ``easy_iterations`` SNES iterations per pass), else kept;
+        aimed at 0.8 x the damage-increment limit (damage increments scale ~ dt)."""
+        st = self.stepping
+        dt = dt_try
+        if easy and its <= st.easy_iterations * passes:
+            dt = min(dt_try * st.growth, st.dt_max or st.dt)
+        if st.damage_increment is not None and dd > 0:
+            dt = min(dt, max(dt_try * 0.8 * st.damage_increment / dd, dt_min))
+        return dt
 
     def close(self):
         if self._history is not None:

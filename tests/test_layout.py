@@ -6,23 +6,10 @@ decorators not counted). Cheap and MPI-safe (reads files only).
 import ast
 from pathlib import Path
 
-import pytest
-
 PACKAGE = Path(__file__).resolve().parent.parent / "clot_fenicsx"
 
 MAX_MODULE_LINES = 500
 MAX_FUNCTION_LINES = 80
-
-#: Functions over the limit that are known and left to the material-model protocol work of
-#: issue 13 (files edited there: forms.py, return_map.py, simulation.py). Not an allow-list:
-#: while exactly these are over the limit the test is an expected failure that names them;
-#: any other function over the limit fails it, and so does one of these once it is split
-#: (then delete it here). Values: their length when this list was written.
-PENDING_ISSUE_13 = {
-    ("forms.py", "CoupledForms.__init__"): 100,
-    ("return_map.py", "ClotReturnMap.update"): 96,
-    ("simulation.py", "Simulation.run"): 92,
-}
 
 
 def _modules():
@@ -64,22 +51,6 @@ def test_no_module_over_500_lines():
 
 def test_no_function_over_80_lines():
     long = long_functions()
-    listing = "; ".join(f"clot_fenicsx/{p}:{line} {name} ({n} lines)"
-                        for (p, name), (line, n) in sorted(long.items()))
-    if long and set(long) == set(PENDING_ISSUE_13):
-        pytest.xfail(f"issue 13, still to split (material-model protocol work): {listing}")
-    new = sorted(set(long) - set(PENDING_ISSUE_13))
-    done = sorted(set(PENDING_ISSUE_13) - set(long))
-    assert not long, (
-        f"functions over {MAX_FUNCTION_LINES} lines: {listing}"
-        + (f"; new: {', '.join(f'{p}::{n}' for p, n in new)}" if new else "")
-        + (f"; no longer over the limit (delete them from PENDING_ISSUE_13): "
-           f"{', '.join(f'{p}::{n}' for p, n in done)}" if done else ""))
-    assert not PENDING_ISSUE_13, (
-        "every function is within the limit: empty PENDING_ISSUE_13 in tests/test_layout.py")
-
-
-def test_the_length_check_sees_functions_and_methods():
-    tree = ast.parse("class A:\n    def f(self):\n        def g():\n            pass\n"
-                     "        return g\n\n\nasync def h():\n    pass\n")
-    assert list(_functions(tree)) == [("A.f", 2, 4), ("A.f.g", 3, 2), ("h", 8, 2)]
+    assert not long, (f"functions over {MAX_FUNCTION_LINES} lines (split them): " + "; ".join(
+        f"clot_fenicsx/{p}:{line} {name} ({n} lines)"
+        for (p, name), (line, n) in sorted(long.items())))

@@ -213,7 +213,7 @@ def _coerce(kind: str, value, where: str):
 
 
 #: keys of earlier versions of the format -> their present names
-RENAMED = {"softening_control": "softening_control"}
+RENAMED = {"regularise": "softening_control"}
 
 
 def _unknown(key: str, known, where: str) -> CaseFileError:
