@@ -24,7 +24,7 @@ def strip_dofs(cells: int) -> int:
 
 @pytest.fixture(scope="module")
 def full_case():
-    return bench.run_case(WORLD, 4, "full", "mumps", steps=2, newton_check=True)
+    return bench.run_bench_case(WORLD, 4, "full", "mumps", steps=2, newton_check=True)
 
 
 def test_case_structure(full_case):
@@ -63,14 +63,14 @@ def test_newton_check_is_quadratic(full_case):
 
 
 def test_baseline_same_spaces_trivial_ybar():
-    r = bench.run_case(WORLD, 4, "baseline", "mumps", steps=1)
+    r = bench.run_bench_case(WORLD, 4, "baseline", "mumps", steps=1)
     assert r.dofs == strip_dofs(4)
     assert r.steps[0].stagger_passes == 1 and r.total("return_map") == 0.0
 
 
 def test_iterative_solver_case():
     """The fieldsplit configuration solves the full model's steps with Krylov iterations."""
-    r = bench.run_case(WORLD, 4, "full", "fieldsplit_gamg", steps=1)
+    r = bench.run_bench_case(WORLD, 4, "full", "fieldsplit_gamg", steps=1)
     lin = [li for s in r.steps for li in s.linear_iterations]
     assert sum(lin) > sum(s.snes_iterations for s in r.steps) > 0
     assert r.mumps_mb is None
@@ -79,8 +79,8 @@ def test_iterative_solver_case():
 def test_superlu_dist_gives_the_mumps_steps():
     """The second direct solver (linear_solver="superlu_dist") solves the same steps as
     MUMPS: the same forces up to the Newton tolerance."""
-    ref = bench.run_case(WORLD, 4, "full", "mumps", steps=2)
-    r = bench.run_case(WORLD, 4, "full", "superlu_dist", steps=2)
+    ref = bench.run_bench_case(WORLD, 4, "full", "mumps", steps=2)
+    r = bench.run_bench_case(WORLD, 4, "full", "superlu_dist", steps=2)
     f_ref = [s.force for s in ref.steps]
     assert len(f_ref) == 2 and min(abs(f) for f in f_ref) > 0
     np.testing.assert_allclose([s.force for s in r.steps], f_ref, rtol=1e-8)

@@ -37,8 +37,8 @@ The parts, each importing only from those above it:
 * :mod:`~clot_fenicsx.bench.strip`: the notched strip, its boundary conditions, the
   baseline model;
 * :mod:`~clot_fenicsx.bench.memory`: resident set and its peak (``/proc``), MUMPS's memory;
-* :mod:`~clot_fenicsx.bench.cases`: one case (:func:`run_case`): the recording solver,
-  :class:`StepTiming`, :class:`CaseResult`, the step-time counters, the tight Newton solve;
+* :mod:`~clot_fenicsx.bench.cases`: one case (:func:`run_bench_case`): the recording solver,
+  :class:`StepTiming`, :class:`BenchResult`, the step-time counters, the tight Newton solve;
 * :mod:`~clot_fenicsx.bench.processes`: the sub-processes (compile probe, compile check,
   parallel check);
 * :mod:`~clot_fenicsx.bench.summary`: medians per mesh size, the targets, the printed lines;
@@ -51,7 +51,7 @@ from __future__ import annotations
 # ``X as X``: also used by clot_fenicsx.commands.bench and the tests, not in __all__ (as
 # before the split)
 from .cases import PARTS as PARTS
-from .cases import CaseResult, StepTiming, run_case
+from .cases import BenchResult, StepTiming, run_bench_case
 from .cases import _orders as _orders
 from .options import FULL, QUICK, BenchOptions
 from .processes import compile_probe as compile_probe
@@ -65,11 +65,11 @@ __all__ = [
     "FULL",
     "QUICK",
     "BenchOptions",
-    "CaseResult",
+    "BenchResult",
     "StepTiming",
     "baseline_model",
     "notched_strip",
     "run_bench",
-    "run_case",
+    "run_bench_case",
     "summary_lines",
 ]

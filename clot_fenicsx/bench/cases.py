@@ -1,7 +1,7 @@
 """One case of the bench: a model (full or baseline) with one linear solver on one mesh for a
-fixed number of load steps (:func:`run_case`), recorded per step (:class:`StepTiming`: wall
+fixed number of load steps (:func:`run_bench_case`), recorded per step (:class:`StepTiming`: wall
 time, its parts :data:`PARTS`, SNES and Krylov iterations of every solve) into a
-:class:`CaseResult` (set-up, memory per rank, CPU time, the optional tight Newton solve with
+:class:`BenchResult` (set-up, memory per rank, CPU time, the optional tight Newton solve with
 its observed orders of convergence)."""
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 from .memory import _mumps_memory_mb, _peak_mb, _reset_peak, _return_freed_memory_to_os, _rss_mb
 from .strip import _model, notched_strip, strip_conditions
 
-__all__ = ["PARTS", "CaseResult", "StepTiming", "run_case"]
+__all__ = ["PARTS", "BenchResult", "StepTiming", "run_bench_case"]
 
 log = logging.getLogger("clot_fenicsx.bench")  # the package's logger (one for every part)
 
@@ -59,7 +59,7 @@ class StepTiming:
 
 
 @dataclass
-class CaseResult:
+class BenchResult:
     model: str  # "full" | "baseline"
     linear_solver: str
     cells: int
@@ -171,10 +171,10 @@ def _quadratic_constants(norms) -> list:
 
 # --------------------------------------------------------------------------- one case
 
-def run_case(comm, cells: int, model: str = "full", linear_solver: str = "mumps",
+def run_bench_case(comm, cells: int, model: str = "full", linear_solver: str = "mumps",
              steps: int = 4, dt: float = 0.5, output_every: int = 0, out_dir=None,
              quadrature_degree: int = 2, preset_name: str = "middle",
-             newton_check: bool = False) -> CaseResult:
+             newton_check: bool = False) -> BenchResult:
     """Build and run one case; collective on ``comm``."""
     from ..jit import compile_timer
 
@@ -199,7 +199,7 @@ def run_case(comm, cells: int, model: str = "full", linear_solver: str = "mumps"
     cpu0 = time.process_time()
     sim.run()
     cpu = time.process_time() - cpu0
-    result = CaseResult(model, linear_solver, cells, dofs, comm.size, qpoints, setup,
+    result = BenchResult(model, linear_solver, cells, dofs, comm.size, qpoints, setup,
                         setup_compile, 0)
     result.steps.extend(_step_timings(start, marks, recorder))
     result.cutbacks = sum(1 for r in sim.records if abs(r.dt - dt) > 1e-12 * dt)

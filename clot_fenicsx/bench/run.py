@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..metadata import versions
-from .cases import run_case
+from .cases import run_bench_case
 from .options import BenchOptions
 from .plot import plot
 from .processes import compile_check, parallel_check
@@ -53,7 +53,7 @@ def run_bench(opts: BenchOptions, out_dir, comm=None, argv=None) -> dict:
     others = opts.solvers if opts.solver_steps > 0 else ()
     for model, solver in (("full", "mumps"), ("baseline", "mumps"),
                           *(("full", name) for name in others)):
-        run_case(comm, 4, model, solver, steps=1, dt=opts.dt, output_every=opts.output_every,
+        run_bench_case(comm, 4, model, solver, steps=1, dt=opts.dt, output_every=opts.output_every,
                  out_dir=out / "warmup", quadrature_degree=opts.quadrature_degree,
                  preset_name=opts.preset)
     data["compiled_in_warmup"] = (
@@ -64,7 +64,7 @@ def run_bench(opts: BenchOptions, out_dir, comm=None, argv=None) -> dict:
             cases = [("full", "mumps", opts.steps), ("baseline", "mumps", opts.steps)]
             cases += [("full", name, opts.solver_steps) for name in others]
             for model, solver, steps in cases:
-                res = run_case(comm, cells, model, solver, steps=steps, dt=opts.dt,
+                res = run_bench_case(comm, cells, model, solver, steps=steps, dt=opts.dt,
                                output_every=opts.output_every, out_dir=out,
                                quadrature_degree=opts.quadrature_degree,
                                preset_name=opts.preset,

@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cases import PARTS, CaseResult, _median
+from .cases import PARTS, BenchResult, _median
 
 __all__ = ["summarize", "summary_lines", "targets"]
 
 
-def _case_line(r: CaseResult) -> str:
+def _case_line(r: BenchResult) -> str:
     f = r.fractions
     its = [i for s in r.steps for i in s.solve_iterations]
     return (f"  {r.model:8s} {r.linear_solver:15s} {r.dofs:8d} dofs  {len(r.steps)} steps  "

@@ -117,7 +117,7 @@ class ClotParameters:
         f"{TABLE} (0.02 in the plate example, Sec. 4.1); docs/model.md reading 15", "damage",
         NON_NEGATIVE)
     h: float = _param(
-        1e-10, "h", "-", "coupling modulus between local and non-local driving force",
+        1e-10, "h", "-", "coupling modulus between local and nonlocal driving force",
         f"{TABLE}; docs/model.md reading 15", "damage", POSITIVE)
     d_cri: float = _param(
         0.8, "d_cri", "-", "critical damage value (d̃ = d/d_cri)",
