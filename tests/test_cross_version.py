@@ -1,7 +1,8 @@
 """Same numbers on dolfinx 0.5.2 and 0.9: this run's cross-version record (tests/cross_version.py)
 is written to ``$CLOT_FENICSX_XVERSION_DIR`` (default ``<repo>/.cross-version``) and compared
-with the record of every other dolfinx version found there (CI's chroot lane of the other Debian
-release puts the host lane's record beside its own). Serial only: the record is a serial run.
+with the record of every other dolfinx version found there (``scripts/chroot-lane.sh`` run on
+its own puts the host lane's record beside its own; ``.ci/run``, whose lanes run side by side,
+compares the two records after both lanes). Serial only: the record is a serial run.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ def test_agrees_with_the_other_dolfinx_versions(record):
     others = [p for p in sorted(mine.parent.glob("dolfinx-*.json")) if p != mine]
     if not others:
         pytest.skip(f"no record of another dolfinx version in {mine.parent} "
-                    "(CI's chroot lane compares with the host lane's)")
+                    "(.ci/run compares the lanes' records after both have run)")
     failures = []
     for path in others:
         theirs = json.loads(path.read_text())
