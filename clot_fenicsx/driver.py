@@ -277,7 +277,8 @@ class CaseRun:
 
     def _result(self, sim, status, failure) -> CaseResult:
         case, comm = self.case, self.comm
-        recs = sim.records
+        #: the simulation's step records (clot_fenicsx.simulation.StepRecord), every rank
+        self.records = recs = sim.records
         last = self.snap.take(recs[-1].t if recs else 0.0, recs[-1].displacement if recs else 0.0,
                               f"last: u = {recs[-1].displacement:.3g} mm" if recs else "rest")
         wall = self.elapsed[0] + time.perf_counter() - self._t_start

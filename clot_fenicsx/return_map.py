@@ -42,6 +42,11 @@ class ReturnMapStats:
     lam_iterations: int = 0  # evaluations of the monomer-stretch expression
     change: float = 0.0
 
+    @property
+    def iterations(self) -> int:
+        """Local Newton iterations of the pass (both updates)."""
+        return self.be_iterations + self.lam_iterations
+
 
 def _vec(*items):
     comps = []

@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +33,14 @@ from .problem import CoupledProblem
 from .relaxation import AitkenRelaxation
 from .return_map import ReturnMapError
 from .solver import SolverError
+from .stepping import (
+    DAMAGED,
+    HISTORY_COLUMNS,
+    STEP_PARTS,
+    OutputOptions,
+    StepRecord,
+    TimeStepping,
+)
 
 log = logging.getLogger(__name__)
 
@@ -52,65 +60,30 @@ class StepInterrupted(Exception):
 MAX_DAMAGE_REPEATS = 8
 
 
-@dataclass(frozen=True)
-class TimeStepping:
-    """Adaptive backward-Euler time stepping (s)."""
-
-    t_end: float
-    dt: float
-    dt_max: float | None = None
-    dt_min: float | None = None
-    max_cutbacks: int = 6
-    growth: float = 1.5
-    easy_iterations: int = 4
-    #: largest damage increment max(d_{n+1} - d_n) over the points allowed in one step (None:
-    #: no limit): a step that exceeds it is repeated with a smaller dt, and the next dt is
-    #: chosen to meet it (docs/fracture.md)
-    damage_increment: float | None = None
-
-    def __post_init__(self):
-        if not self.t_end > 0:
-            raise ValueError(f"t_end = {self.t_end} s must be > 0")
-        if not self.dt > 0:
-            raise ValueError(f"dt = {self.dt} s must be > 0")
-        if self.dt_min is not None and not 0 < self.dt_min <= self.dt:
-            raise ValueError(f"dt_min = {self.dt_min} s must be in (0, dt = {self.dt}]")
-        if self.max_cutbacks < 4:
-            raise ValueError(f"max_cutbacks = {self.max_cutbacks} must be >= 4")
-        if self.damage_increment is not None and not 0 < self.damage_increment <= 1:
-            raise ValueError(f"damage_increment = {self.damage_increment} must be in (0, 1] "
-                             "(a damage change per step) or None (no limit)")
-
-
-@dataclass(frozen=True)
-class OutputOptions:
-    directory: str | None = None
-    every: int = 1  # write fields every N accepted steps (0: never)
-    history_name: str = "history.csv"
-    fields_name: str = "fields.xdmf"
-    #: run metadata written as "# key: value" lines above the history's column names
-    metadata: dict | None = None
-    #: derived fields written besides u, p, Ybar (names of CoupledProblem.output_fields;
-    #: None: all)
-    fields: tuple | None = None
-
-
-#: columns of history.csv (the fields of StepRecord but its timings)
-HISTORY_COLUMNS = ("step", "t", "dt", "displacement", "force", "snes_iterations",
-                   "stagger_passes", "wall_time")
-
-
 @dataclass
-class StepRecord:
-    step: int
-    t: float
-    dt: float
-    displacement: float
-    force: float
-    snes_iterations: int
-    stagger_passes: int
-    wall_time: float
-    timings: dict = field(default_factory=dict)
+class _Attempt:
+    """The accepted attempt of a step (Simulation._attempt_step)."""
+
+    its: int  # SNES iterations
+    passes: int  # staggered passes
+    dd: float  # largest damage increment
+    dt: float  # the time step taken
+    cut: int  # failed attempts before it (time-step cut-backs)
+    repeats: int  # attempts repeated for a too large damage increment
+    t0: float  # perf_counter at its start
+    rejected_time: float  # s, the cut and repeated attempts
+    solves: list  # SNES iterations per solve
+    return_map_iterations: int
+    parts: dict  # s by STEP_PARTS
+
+    @property
+    def rejected(self) -> int:
+        return self.cut + self.repeats
+
+
+def _return_map_iterations(stats) -> int:
+    """Local Newton iterations of one return-map pass (the ReturnMap contract's stats)."""
+    return int(stats.iterations)
 
 
 class Simulation:
@@ -198,7 +171,7 @@ class Simulation:
             pb.w.x.scatter_forward()
             if pb.return_map is not None:
                 t0 = time.perf_counter()
-                pb.return_map.update()
+                self._return_map_its += _return_map_iterations(pb.return_map.update())
                 self.timings["return_map"] += time.perf_counter() - t0
 
     def try_step(self, t_new: float, dt: float):
@@ -206,6 +179,7 @@ class Simulation:
         pb = self.problem
         pb.forms.set_time(t_new, dt)
         pb.dirichlet.update(t_new)
+        self._solves, self._return_map_its = [], 0
         self._predict(dt)
         total_its = 0
         passes = 0
@@ -225,17 +199,21 @@ class Simulation:
                     rtol, atol = pb.solver.tolerances
                     tight = max(atol, rtol * res.residual_norms[0])
             total_its += res.iterations
+            self._solves.append(res.iterations)
             if pb.return_map is None:
                 break
             t0 = time.perf_counter()
             before = pb.state.snapshot()
             stats = pb.return_map.update()
+            self._return_map_its += _return_map_iterations(stats)
             if stats.change >= pb.stagger_tol:
                 self._aitken.relax(before, passes)
             self.timings["return_map"] += time.perf_counter() - t0
             if stats.change < pb.stagger_tol:
                 if forcing is not None and res.residual_norms[-1] > tight:
-                    total_its += pb.solver.solve(rtol=0.0, atol=tight).iterations
+                    final = pb.solver.solve(rtol=0.0, atol=tight).iterations
+                    total_its += final
+                    self._solves.append(final)
                 break
         else:
             raise SolverError(
@@ -243,6 +221,24 @@ class Simulation:
                 f"after {pb.max_stagger} passes"
             )
         return total_its, passes
+
+    def _damaged_share(self) -> float:
+        """Share of all quadrature points (every rank) with d >= DAMAGED d_cri."""
+        st = self.problem.state
+        if st is None or "d" not in st.current:
+            return 0.0
+        lay = st.layout
+        n = lay.num_owned_cells * lay.points_per_cell
+        limit = DAMAGED * self.problem.model.critical_damage
+        counts = np.array([np.count_nonzero(st.get("d")[:n] >= limit), n], dtype=np.int64)
+        damaged, total = self.comm.allreduce(counts, op=MPI.SUM)
+        return float(damaged) / max(int(total), 1)
+
+    def _counters(self) -> dict:
+        """Cumulative times of STEP_PARTS so far (s)."""
+        t = self.problem.solver.timings
+        return {"residual": t.residual, "jacobian": t.jacobian, "linear_solve": t.linear_solve,
+                "return_map": self.timings["return_map"]}
 
     def _damage_increment(self) -> float:
         """max(d - d_n) over all points and ranks of the current (unaccepted) step."""
@@ -254,8 +250,11 @@ class Simulation:
         d = st.get("d")[:n] - st.get("d", committed=True)[:n]
         return self.comm.allreduce(float(np.max(d, initial=0.0)), op=MPI.MAX)
 
-    def accept(self, step, t, dt, its, passes, wall):
+    def accept(self, step, t, dt, its, passes, wall, attempt=None):
+        """Commit the step and record it; ``attempt``: the :class:`_Attempt` that solved it
+        (rejected attempts, solves, return-map iterations, time parts)."""
         pb = self.problem
+        share = self._damaged_share()
         if pb.state is not None:
             pb.state.commit()
         self._w_prev = pb.w_n.x.array.copy()
@@ -263,7 +262,13 @@ class Simulation:
         pb.w_n.x.array[:] = pb.w.x.array
         pb.w_n.x.scatter_forward()
         rec = StepRecord(step, t, dt, self._loaded_displacement(t), pb.reaction_force(), its,
-                         passes, wall)
+                         passes, wall, damaged_share=share)
+        if attempt is not None:
+            rec.rejected_attempts = attempt.rejected
+            rec.rejected_time = attempt.rejected_time
+            rec.return_map_iterations = attempt.return_map_iterations
+            rec.solve_iterations = list(attempt.solves)
+            rec.timings = dict(attempt.parts)
         if np.isfinite(rec.force) and pb.reference_tol > 0:
             scale = max(pb.solver.reference, abs(rec.force) / pb.thickness)
             pb.solver.set_reference(scale, pb.reference_tol)
@@ -358,17 +363,18 @@ class Simulation:
                     self._restore()
                     self.status = "interrupted"
                     return self.records
-                its, passes, dd, dt_try, cut, repeats, t0 = attempt
-                self.cutbacks += cut
+                a = attempt
+                self.cutbacks += a.cut
                 step += 1
-                t += dt_try
-                dt = self._next_dt(dt_try, its, passes, dd, easy=cut == 0 and repeats == 0,
+                t += a.dt
+                dt = self._next_dt(a.dt, a.its, a.passes, a.dd, easy=a.rejected == 0,
                                    dt_min=dt_min)
-                if repeats and self.comm.rank == 0:
-                    log.info("step %d: accepted with damage increment %.3g", step, dd)
+                if a.repeats and self.comm.rank == 0:
+                    log.info("step %d: accepted with damage increment %.3g", step, a.dd)
                 # the loop state is that of the accepted step before anyone looks at it
                 self.t, self.dt, self.step = t, dt, step
-                rec = self.accept(step, t, dt_try, its, passes, time.perf_counter() - t0)
+                rec = self.accept(step, t, a.dt, a.its, a.passes, time.perf_counter() - a.t0,
+                                  attempt=a)
                 if stop is not None:
                     why = stop(self, rec)
                     if why:
@@ -382,15 +388,16 @@ class Simulation:
     def _attempt_step(self, t, dt_try, step, dt_min):
         """Solve the step from t, cutting dt after a failure (at most ``max_cutbacks`` times,
         never below ``dt_min``) and repeating it with a smaller dt while the damage increment
-        exceeds its limit. Returns (SNES iterations, staggered passes, damage increment, the
-        dt taken, cut-backs, repeats, the start time of the accepted attempt); raises
+        exceeds its limit. Returns the accepted :class:`_Attempt`; raises
         :class:`SimulationError` (state rolled back to t) when the step cannot be solved,
         and lets :class:`StepInterrupted` through."""
         st = self.stepping
         cut = 0  # failures of this step
         repeats = 0  # repetitions for a too large damage increment
+        rejected_time = 0.0
         while True:
             t0 = time.perf_counter()
+            c0 = self._counters()
             try:
                 its, passes = self.try_step(t + dt_try, dt_try)
             except (SolverError, ReturnMapError) as err:
@@ -411,6 +418,7 @@ class Simulation:
                 if self.comm.rank == 0:
                     log.warning("step %d: %s; cutting dt to %.3g", step + 1, err, dt_try / 2)
                 dt_try /= 2
+                rejected_time += time.perf_counter() - t0
                 continue
             dd = self._damage_increment()
             lim = st.damage_increment
@@ -424,8 +432,12 @@ class Simulation:
                     log.info("step %d: damage increment %.3g > %.3g; dt %.3g -> %.3g",
                              step + 1, dd, lim, dt_try, new)
                 dt_try = new
+                rejected_time += time.perf_counter() - t0
                 continue
-            return its, passes, dd, dt_try, cut, repeats, t0
+            c1 = self._counters()
+            return _Attempt(its, passes, dd, dt_try, cut, repeats, t0, rejected_time,
+                            list(self._solves), self._return_map_its,
+                            {k: c1[k] - c0[k] for k in STEP_PARTS})
 
     def _next_dt(self, dt_try, its, passes, dd, *, easy: bool, dt_min: float) -> float:
         """The next step's dt: grown by ``growth`` (up to dt_max) after an easy step (no
@@ -453,5 +465,5 @@ class Simulation:
         return {k: np.array([getattr(r, k) for r in self.records]) for k in keys}
 
 
-__all__ = ["CoupledProblem", "Simulation", "TimeStepping", "OutputOptions", "SimulationError",
-           "StepInterrupted"]
+__all__ = ["CoupledProblem", "Simulation", "TimeStepping", "OutputOptions", "StepRecord",
+           "SimulationError", "StepInterrupted"]

@@ -6,6 +6,7 @@ staggered passes.  Tiny meshes; structure and consistency only, never timings.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -139,7 +140,7 @@ def test_inexact_passes_match_exact_passes():
 def test_summary_targets_and_plot(mpi_tmp_path):
     """summarize/targets/summary_lines on a bench run with two tiny meshes."""
     opts = bench.QUICK.replace(cells=(3, 4), steps=1, solver_steps=1, parallel=False,
-                               compile_check=False, output_every=1)
+                               compile_check=False, output_every=1, damage=None)
     data = bench.run_bench(opts, mpi_tmp_path, WORLD)
     s = data["summary"]
     assert [r["dofs"] for r in s["sizes"]] == [strip_dofs(3), strip_dofs(4)]
@@ -190,3 +191,57 @@ def test_compile_probe_warm():
     result = bench.compile_probe(cells=2)
     assert result["builds"] > 0 and result["compiled"] == 0, [
         (r["name"], r["kind"]) for r in result["slowest"] if r["cache_hit"] is False]
+
+
+def test_damage_regime_case(mpi_tmp_path):
+    """The damage-regime case (the quick plate's h_min 0.3 mm case to a 50 % force drop): the
+    demo's case (its peak), every step's record consistent with itself and with history.csv,
+    the regimes in order, the damaged share never falling, the wall time split."""
+    from clot_fenicsx.bench.damage import REGIMES, run_damage_case
+    from clot_fenicsx.bench.summary import summarize
+    from clot_fenicsx.io import read_history
+
+    d = run_damage_case(WORLD, "h0.3", mpi_tmp_path, stop_drop=0.5)
+    assert d["status"] == "stopped after the peak" and d["dofs"] == 4292
+    # the demo's case (docs/fracture.md, "Where it stands": 0.1650 N at u_c = 1.382 mm)
+    assert d["peak_force"] == pytest.approx(0.1650, rel=2e-3)
+    assert d["u_c"] == pytest.approx(1.382, abs=0.02)
+    steps = d["steps"]
+    # regimes in order, each present: pre-damage, then damaging up to the peak, then after it
+    order = [REGIMES.index(s["regime"]) for s in steps]
+    assert order == sorted(order) and set(order) == {0, 1, 2}
+    assert sum(r["steps"] for r in d["regimes"].values()) == len(steps)
+    share = np.array([s["damaged_share"] for s in steps])
+    assert np.all(np.diff(share) >= 0.0)  # damage never decreases
+    assert all((s["damaged_share"] == 0.0) == (s["regime"] == REGIMES[0]) for s in steps)
+    assert 0.0 < share[-1] < 1.0
+    forces = np.array([s["force"] for s in steps])
+    assert forces[-1] <= 0.5 * forces.max() * (1 + 1e-12)
+    for s in steps:
+        assert sum(s["solve_iterations"]) == s["snes_iterations"]
+        assert len(s["solve_iterations"]) in (s["stagger_passes"], s["stagger_passes"] + 1)
+        assert s["return_map_iterations"] >= s["stagger_passes"]  # >= 1 local iteration a pass
+        assert (s["rejected_time"] > 0.0) == (s["rejected_attempts"] > 0)
+        assert sum(s["parts"].values()) <= s["wall"] * (1 + 1e-9)
+    post = d["regimes"]["post-peak"]
+    assert post["newton_iterations"] == sum(s["snes_iterations"] for s in steps
+                                            if s["regime"] == "post-peak")
+    assert d["accepted_time"] + d["rejected_time"] + d["driver_time"] <= d["wall"] * (1 + 1e-9)
+    assert d["rejected_share"] == pytest.approx(d["rejected_time"] / d["wall"])
+    if WORLD.rank == 0:
+        hist, _ = read_history(mpi_tmp_path / "damage" / "cases" / "mesh_h0.3" / "history.csv")
+        for key in ("rejected_attempts", "return_map_iterations", "snes_iterations"):
+            np.testing.assert_array_equal(hist[key], [s[key] for s in steps], err_msg=key)
+        np.testing.assert_allclose(hist["damaged_share"], share, rtol=1e-6)
+    # the summary: the three damage targets and the regime table
+    data = {"ranks": WORLD.size, "machine_start": {}, "machine_end": {}, "bench_wall": 1.0,
+            "options": {"solvers": ()}, "cases": [], "damage": d}
+    data["summary"] = summarize(data)
+    names = [t["target"] for t in data["summary"]["targets"]]
+    assert names == ["post-peak median SNES iterations per step",
+                     "post-peak / pre-damage time per Newton iteration",
+                     "rejected attempts / case wall time"]
+    lines = bench.summary_lines(data)
+    rows = [line.strip() for line in lines
+            if any(re.match(rf"{name} +\d+ ", line.strip()) for name in REGIMES)]
+    assert len(rows) == 3 and rows[2].startswith("post-peak")

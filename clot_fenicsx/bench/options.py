@@ -25,6 +25,11 @@ class BenchOptions:
     parallel: bool = True  # largest mesh again under mpirun -n 2 (from a serial run)
     compile_check: bool = True  # cold and warm compile in sub-processes
     preset: str = "middle"
+    #: the damage-regime case (clot_fenicsx.bench.damage): the quick plate-with-hole case on
+    #: this mesh of its ladder ("h0.3", "h0.2", "h0.15"), loaded to separation; None: none
+    damage: str | None = "h0.15"
+    #: stop the damage case at this force drop below the maximum (None: at separation)
+    damage_stop_drop: float | None = None
 
     def replace(self, **changes) -> BenchOptions:
         return dataclasses.replace(self, **changes)
@@ -33,4 +38,4 @@ class BenchOptions:
 #: ``clot-fenicsx bench`` (largest mesh ~200k DOFs).
 FULL = BenchOptions()
 #: ``clot-fenicsx bench --quick``: the same cases on small meshes (~2.7k to 10.6k DOFs).
-QUICK = BenchOptions(cells=(16, 23, 32), steps=3)
+QUICK = BenchOptions(cells=(16, 23, 32), steps=3, damage="h0.3")

@@ -102,7 +102,8 @@ def parallel_check(work: Path, opts: BenchOptions, cells: int, ranks: int = 2) -
     cmd = [mpirun, "-n", str(ranks), "--oversubscribe", "--mca", "mpi_yield_when_idle", "1",
            sys.executable, "-m", "clot_fenicsx.cli", "bench", "--cells", str(cells),
            "--steps", str(opts.steps), "--solver-steps", "0", "--repeat", str(opts.repeat),
-           "--no-parallel", "--no-compile-check", "--output-every", str(opts.output_every),
+           "--no-parallel", "--no-compile-check", "--damage", "none",
+           "--output-every", str(opts.output_every),
            "--out", str(work / f"parallel_{ranks}"), "--json", str(path)]
     if os.geteuid() == 0:
         cmd.insert(1, "--allow-run-as-root")

@@ -16,10 +16,11 @@ import numpy as np
 
 from ..metadata import versions
 from .cases import run_bench_case
+from .damage import run_damage_case
 from .options import BenchOptions
 from .plot import plot
 from .processes import compile_check, parallel_check
-from .summary import _case_line, summarize
+from .summary import _case_line, _damage_line, summarize
 
 __all__ = ["machine", "run_bench"]
 
@@ -75,6 +76,11 @@ def run_bench(opts: BenchOptions, out_dir, comm=None, argv=None) -> dict:
                 data["cases"].append(d)
                 if comm.rank == 0:
                     print(_case_line(res), flush=True)
+    if opts.damage:
+        data["damage"] = run_damage_case(comm, opts.damage, out,
+                                         stop_drop=opts.damage_stop_drop)
+        if comm.rank == 0:
+            print(_damage_line(data["damage"]), flush=True)
     data["compiled_in_process"] = (
         sum(1 for r in compile_timer.records() if r.cache_hit is False) - compiled_before)
 

@@ -24,6 +24,18 @@ def _case_line(r: BenchResult) -> str:
             f"+{sum(r.rss_after_setup_mb) - sum(r.rss_before_mb):.1f})")
 
 
+def _damage_line(d: dict) -> str:
+    post = d["regimes"]["post-peak"]
+    return (f"  damage   plate {d['mesh']:>5s}      {d['dofs']:8d} dofs  {len(d['steps'])} steps  "
+            f"{d['status']}  wall {d['wall']:.1f} s (accepted {d['accepted_time']:.1f}, "
+            f"rejected {d['rejected_time']:.1f})  post-peak: {post['steps']} steps, SNES/step "
+            f"{_fmt(post['median_snes_iterations_per_step'], '.0f')}")
+
+
+def _fmt(value, spec: str) -> str:
+    return "-" if value is None else format(value, spec)
+
+
 def _group(cases: list) -> dict:
     """{(model, solver, cells): [case dicts over repeats]}"""
     groups: dict = {}
@@ -56,6 +68,8 @@ def summarize(data: dict) -> dict:
             continue
         rows.append(_size_row(cells, full, base, others))
     summary = {"sizes": rows}
+    if data.get("damage"):
+        summary["damage"] = {k: v for k, v in data["damage"].items() if k != "steps"}
     if len(rows) >= 2:
         d = np.log([r["dofs"] for r in rows])
         summary["growth_exponent_step_time"] = float(np.polyfit(
@@ -162,15 +176,28 @@ def _parallel_summary(par: dict | None, rows: list) -> dict | None:
 def targets(summary: dict) -> list:
     """(name, measured, limit, met) of the issue's targets; on the largest mesh unless said."""
     rows = summary["sizes"]
-    if not rows:
-        return []
-    big = rows[-1]
     out = []
 
     def add(name, value, limit, met, where):
         out.append({"target": name, "value": value, "limit": limit,
                     "met": None if value is None or value != value else bool(met),
                     "where": where})
+
+    dmg = summary.get("damage")
+    if dmg:
+        post, where = dmg["regimes"]["post-peak"], f"damage case, plate {dmg['mesh']}"
+        its = post["median_snes_iterations_per_step"]
+        add("post-peak median SNES iterations per step", its, "<= 8",
+            its is not None and its <= 8, where)
+        ratio = post["time_per_newton_over_pre_damage"]
+        add("post-peak / pre-damage time per Newton iteration", ratio, "<= 1.3",
+            ratio is not None and ratio <= 1.3, where + " (residual + Jacobian + solve)")
+        share = dmg["rejected_share"]
+        add("rejected attempts / case wall time", share, "<= 0.15",
+            share is not None and share <= 0.15, where)
+    if not rows:
+        return out
+    big = rows[-1]
 
     worst_its = max(r["median_snes_iterations_per_step"] for r in rows)
     add("median SNES iterations per step", worst_its, "<= 5", worst_its <= 5,
@@ -271,6 +298,7 @@ def summary_lines(data: dict) -> list[str]:
                          f"{par['speedup_time_per_newton']:.2f}; CPU time serial / busiest "
                          f"rank {par['cpu_time_ratio']:.2f}; load average at the start "
                          f"{(par.get('machine') or {}).get('loadavg')})")
+    lines += _damage_lines(s.get("damage"))
     lines.append("targets:")
     for t in s["targets"]:
         v = t["value"]
@@ -279,3 +307,34 @@ def summary_lines(data: dict) -> list[str]:
         lines.append(f"  {t['target']:48s} {vs:>8} (target {t['limit']}) {state}  [{t['where']}]")
     return lines
 
+
+
+def _damage_lines(d: dict | None) -> list[str]:
+    """The damage-regime case: one row per regime, the split of the case's wall time."""
+    if not d:
+        return []
+    lines = [f"damage regime: quick plate case {d['case']} ({d['dofs']} dofs, {d['ranks']} "
+             f"rank(s), load {d['loadavg']}): {d['status']}, peak {_fmt(d['peak_force'], '.4g')} N "
+             f"at u = {_fmt(d['u_c'], '.4g')} mm",
+             f"{'regime':>23} {'steps':>5} {'acc. s':>7} {'rej.':>4} {'rej. s':>6} "
+             f"{'step s':>6} {'SNES':>5} {'passes':>6} {'/solve':>6} {'RM its':>6} "
+             f"{'t/Newton':>8} {'ratio':>5} {'ratio*':>6}"]
+    for name, r in d["regimes"].items():
+        lines.append(
+            f"{name:>23} {r['steps']:5d} {r['accepted_time']:7.2f} {r['rejected_attempts']:4d} "
+            f"{r['rejected_time']:6.2f} {_fmt(r['median_step_time'], '6.3f')} "
+            f"{_fmt(r['median_snes_iterations_per_step'], '5.1f')} "
+            f"{_fmt(r['median_stagger_passes'], '6.1f')} "
+            f"{_fmt(r['median_snes_iterations_per_solve'], '6.1f')} "
+            f"{_fmt(r['median_return_map_iterations'], '6.1f')} "
+            f"{_fmt(r['time_per_newton'], '8.4f')} "
+            f"{_fmt(r['time_per_newton_over_pre_damage'], '5.2f')} "
+            f"{_fmt(r['step_time_per_newton_over_pre_damage'], '6.2f')}")
+    lines.append("  (medians per accepted step; ratio = time per Newton iteration, assembly + "
+                 "solve, over the pre-damage regime's; ratio* = whole step per Newton "
+                 "iteration)")
+    lines.append(f"  wall {d['wall']:.1f} s = accepted steps {d['accepted_time']:.1f} + rejected "
+                 f"attempts {d['rejected_time']:.1f} ({100 * d['rejected_share']:.1f} %) + driver "
+                 f"between steps {d['driver_time']:.1f} + set-up, commit, output, end "
+                 f"{d['other_time']:.1f}")
+    return lines

@@ -4,6 +4,7 @@
 
     clot-fenicsx bench [--quick] [--out DIR] [--cells N [N ...]] [--steps N]
                        [--solvers NAME ...] [--solver-steps N] [--repeat N]
+                       [--damage MESH|none] [--damage-stop-drop F]
                        [--no-parallel] [--no-compile-check]
     mpirun -n 2 clot-fenicsx bench --quick
 
@@ -13,6 +14,10 @@ fieldsplit, out-of-core MUMPS); per step
 the wall time and its breakdown, SNES iterations per step and per staggered pass, the ratio
 of the time per Newton iteration to the baseline's, memory per DOF. From a serial run also:
 cold and warm compile in fresh processes, and the largest mesh on 2 ranks (speed-up).
+Then the damage regime: one case of the quick plate-with-hole demo through the force
+maximum to separation, per accepted step the same breakdown plus rejected attempts and
+their time, return-map iterations and the damaged share, by regime (pre-damage, damaging
+before the peak, post-peak).
 Writes ``DIR/bench.json`` and ``DIR/bench.png`` (see :mod:`clot_fenicsx.bench`,
 ``docs/performance.md``). Bad options (``--cells 0``, an output folder that cannot be
 written, an unknown solver) are reported in one line with exit code 2 before anything runs;
@@ -36,7 +41,8 @@ examples:
   clot-fenicsx bench --quick                  # < 3 min: 3 small meshes
   clot-fenicsx bench --out out/bench          # 4 meshes up to ~200k DOFs (< 30 min)
   mpirun -n 2 clot-fenicsx bench --quick      # the same on 2 ranks
-  clot-fenicsx bench --cells 71 --steps 6 --repeat 3 --no-parallel --no-compile-check"""
+  clot-fenicsx bench --cells 71 --steps 6 --repeat 3 --no-parallel --no-compile-check
+  clot-fenicsx bench --cells 16 --solver-steps 0 --damage h0.15 --no-parallel  # damage regime"""
 
 
 def _int_at_least(minimum: int):
@@ -52,6 +58,17 @@ def _int_at_least(minimum: int):
         return value
 
     return convert
+
+
+def _fraction(text: str) -> float:
+    """argparse type: a number in (0, 1)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), not {text!r}") from None
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), not {value:g}")
+    return value
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -75,6 +92,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         help="run every case this many times, report medians (default 1)")
     parser.add_argument("--output-every", type=non_negative, default=None,
                         help="write fields every N steps (default 2; 0: never)")
+    parser.add_argument("--damage", default=None, metavar="MESH",
+                        choices=("h0.3", "h0.2", "h0.15", "none"),
+                        help="the damage-regime case: the quick plate-with-hole case on this "
+                             "mesh of its ladder, loaded through the force maximum to "
+                             "separation (default h0.15; --quick h0.3; none: skip it)")
+    parser.add_argument("--damage-stop-drop", type=_fraction, default=None, metavar="F",
+                        help="stop the damage case once the force is this fraction below "
+                             "its maximum (default: at separation)")
     parser.add_argument("--no-parallel", action="store_true",
                         help="do not re-run the largest mesh under mpirun -n 2")
     parser.add_argument("--no-compile-check", action="store_true",
@@ -108,6 +133,10 @@ def options_from_args(args: argparse.Namespace):
         changes["cells"] = tuple(args.cells)
     if args.solvers:
         changes["solvers"] = tuple(args.solvers)
+    if args.damage is not None:
+        changes["damage"] = None if args.damage == "none" else args.damage
+    if args.damage_stop_drop is not None:
+        changes["damage_stop_drop"] = args.damage_stop_drop
     if args.no_parallel:
         changes["parallel"] = False
     if args.no_compile_check:

@@ -71,7 +71,8 @@ class ReturnMap(Protocol):
 
     def update(self) -> Any:
         """One local pass from the current iterate of the unknowns; returns statistics with
-        ``change``, the largest change of any internal variable (collective)."""
+        ``change``, the largest change of any internal variable, and ``iterations``, the
+        local Newton iterations the pass took (the largest over the points; collective)."""
         ...
 
 

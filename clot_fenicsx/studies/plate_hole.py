@@ -111,6 +111,19 @@ def _case(name, label, mesh_key, h, cd, cfg):
                       "h_min_over_l": h / length_scale(cd)})
 
 
+def ladder_case(key: str, quick: bool = True):
+    """The mesh-ladder case ``mesh_<key>`` of the demo (``key``: "h0.3", "h0.2", "h0.15"
+    quick; "coarse", "moderate", "fine" at the paper's resolution), at the ladder's
+    c_d0/beta_d, with the demo's softening control; used by the damage-regime bench."""
+    cfg = settings(quick)
+    ladder = dict(cfg["ladder"])
+    if key not in ladder:
+        raise ValueError(f"plate-hole mesh {key!r} is not one of the "
+                         f"{'quick' if quick else 'paper'} ladder's: {sorted(ladder)}")
+    h = ladder[key]
+    return _case(f"mesh_{key}", f"h_min = {h:g} mm", key, h, cfg["cd"], cfg)
+
+
 def measure_band(result, threshold: float = 0.5) -> dict:
     """Full damage-band width across the ligament (mirror of the quarter about y = 0) at the
     peak (or last) snapshot: from the region d > threshold d_max (2 area / length along x)
