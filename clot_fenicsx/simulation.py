@@ -72,6 +72,7 @@ class _Attempt:
     repeats: int  # attempts repeated for a too large damage increment
     t0: float  # perf_counter at its start
     rejected_time: float  # s, the cut and repeated attempts
+    rejected_iterations: int  # their Newton iterations
     solves: list  # SNES iterations per solve
     return_map_iterations: int
     parts: dict  # s by STEP_PARTS
@@ -235,10 +236,11 @@ class Simulation:
         return float(damaged) / max(int(total), 1)
 
     def _counters(self) -> dict:
-        """Cumulative times of STEP_PARTS so far (s)."""
+        """Cumulative times of STEP_PARTS so far (s), and the Jacobian assemblies (one per
+        Newton iteration)."""
         t = self.problem.solver.timings
         return {"residual": t.residual, "jacobian": t.jacobian, "linear_solve": t.linear_solve,
-                "return_map": self.timings["return_map"]}
+                "return_map": self.timings["return_map"], "newton": t.jacobian_calls}
 
     def _damage_increment(self) -> float:
         """max(d - d_n) over all points and ranks of the current (unaccepted) step."""
@@ -266,6 +268,7 @@ class Simulation:
         if attempt is not None:
             rec.rejected_attempts = attempt.rejected
             rec.rejected_time = attempt.rejected_time
+            rec.rejected_iterations = attempt.rejected_iterations
             rec.return_map_iterations = attempt.return_map_iterations
             rec.solve_iterations = list(attempt.solves)
             rec.timings = dict(attempt.parts)
@@ -395,6 +398,7 @@ class Simulation:
         cut = 0  # failures of this step
         repeats = 0  # repetitions for a too large damage increment
         rejected_time = 0.0
+        first = self._counters()
         while True:
             t0 = time.perf_counter()
             c0 = self._counters()
@@ -436,8 +440,8 @@ class Simulation:
                 continue
             c1 = self._counters()
             return _Attempt(its, passes, dd, dt_try, cut, repeats, t0, rejected_time,
-                            list(self._solves), self._return_map_its,
-                            {k: c1[k] - c0[k] for k in STEP_PARTS})
+                            c0["newton"] - first["newton"], list(self._solves),
+                            self._return_map_its, {k: c1[k] - c0[k] for k in STEP_PARTS})
 
     def _next_dt(self, dt_try, its, passes, dd, *, easy: bool, dt_min: float) -> float:
         """The next step's dt: grown by ``growth`` (up to dt_max) after an easy step (no

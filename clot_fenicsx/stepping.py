@@ -58,7 +58,7 @@ class OutputOptions:
 #: columns of history.csv (the fields of StepRecord but its lists and timings)
 HISTORY_COLUMNS = ("step", "t", "dt", "displacement", "force", "snes_iterations",
                    "stagger_passes", "wall_time", "rejected_attempts", "rejected_time",
-                   "return_map_iterations", "damaged_share")
+                   "rejected_iterations", "return_map_iterations", "damaged_share")
 
 #: a point counts as damaged (StepRecord.damaged_share) once d >= this fraction of d_cri
 DAMAGED = 0.01
@@ -83,6 +83,7 @@ class StepRecord:
     #: and repeats for a too large damage increment, and the wall time they took (s)
     rejected_attempts: int = 0
     rejected_time: float = 0.0
+    rejected_iterations: int = 0  # their Newton iterations
     #: Newton iterations of the local return maps (viscous corrector + monomer stretch,
     #: the largest over the points) summed over the accepted attempt's passes
     return_map_iterations: int = 0

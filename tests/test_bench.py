@@ -222,6 +222,9 @@ def test_damage_regime_case(mpi_tmp_path):
         assert len(s["solve_iterations"]) in (s["stagger_passes"], s["stagger_passes"] + 1)
         assert s["return_map_iterations"] >= s["stagger_passes"]  # >= 1 local iteration a pass
         assert (s["rejected_time"] > 0.0) == (s["rejected_attempts"] > 0)
+        # Newton iterations are rejected only with an attempt (a failed one may have none:
+        # a residual that is NaN at the start)
+        assert s["rejected_iterations"] == 0 or s["rejected_attempts"] > 0
         assert sum(s["parts"].values()) <= s["wall"] * (1 + 1e-9)
     post = d["regimes"]["post-peak"]
     assert post["newton_iterations"] == sum(s["snes_iterations"] for s in steps
@@ -230,7 +233,8 @@ def test_damage_regime_case(mpi_tmp_path):
     assert d["rejected_share"] == pytest.approx(d["rejected_time"] / d["wall"])
     if WORLD.rank == 0:
         hist, _ = read_history(mpi_tmp_path / "damage" / "cases" / "mesh_h0.3" / "history.csv")
-        for key in ("rejected_attempts", "return_map_iterations", "snes_iterations"):
+        for key in ("rejected_attempts", "rejected_iterations", "return_map_iterations",
+                    "snes_iterations"):
             np.testing.assert_array_equal(hist[key], [s[key] for s in steps], err_msg=key)
         np.testing.assert_allclose(hist["damaged_share"], share, rtol=1e-6)
     # the summary: the three damage targets and the regime table

@@ -36,6 +36,7 @@ def _step_row(rec, regime: str) -> dict:
             "snes_iterations": rec.snes_iterations, "stagger_passes": rec.stagger_passes,
             "solve_iterations": list(rec.solve_iterations),
             "rejected_attempts": rec.rejected_attempts, "rejected_time": rec.rejected_time,
+            "rejected_iterations": rec.rejected_iterations,
             "return_map_iterations": rec.return_map_iterations,
             "damaged_share": rec.damaged_share, "regime": regime}
 
@@ -72,6 +73,7 @@ def regimes(steps: list) -> dict:
             "accepted_time": wall,
             "rejected_attempts": sum(s["rejected_attempts"] for s in rows),
             "rejected_time": sum(s["rejected_time"] for s in rows),
+            "rejected_iterations": sum(s["rejected_iterations"] for s in rows),
             "median_step_time": _median(s["wall"] for s in rows),
             "median_snes_iterations_per_step": _median(s["snes_iterations"] for s in rows),
             "median_stagger_passes": _median(s["stagger_passes"] for s in rows),
@@ -115,6 +117,8 @@ def run_damage_case(comm, mesh: str = "h0.3", out_dir=None, stop_drop: float | N
     steps = [_step_row(r, g) for r, g in zip(records, _regime_of(records))]
     accepted = sum(s["wall"] for s in steps)
     rejected = sum(s["rejected_time"] for s in steps)
+    newton = sum(s["snes_iterations"] for s in steps)
+    newton_rejected = sum(s["rejected_iterations"] for s in steps)
     pk = result.peak
     return {
         "case": case.name, "mesh": mesh, "dofs": result.dofs, "cells": result.cells,
@@ -126,6 +130,11 @@ def run_damage_case(comm, mesh: str = "h0.3", out_dir=None, stop_drop: float | N
         "driver_time": driver_time[0],
         "other_time": max(0.0, wall - accepted - rejected - driver_time[0]),
         "rejected_share": rejected / wall if wall > 0 else None,
+        # machine-independent: Newton iterations (Jacobian assemblies) of accepted and of
+        # rejected attempts (wall times on a shared machine vary by 30 % from run to run)
+        "newton_iterations": newton, "rejected_newton_iterations": newton_rejected,
+        "rejected_iteration_share": (newton_rejected / (newton + newton_rejected)
+                                     if newton + newton_rejected else None),
         "steps": steps, "regimes": regimes(steps),
     }
 

@@ -337,4 +337,7 @@ def _damage_lines(d: dict | None) -> list[str]:
                  f"attempts {d['rejected_time']:.1f} ({100 * d['rejected_share']:.1f} %) + driver "
                  f"between steps {d['driver_time']:.1f} + set-up, commit, output, end "
                  f"{d['other_time']:.1f}")
+    lines.append(f"  Newton iterations {d['newton_iterations']} accepted + "
+                 f"{d['rejected_newton_iterations']} in rejected attempts "
+                 f"({100 * d['rejected_iteration_share']:.1f} %)")
     return lines
