@@ -5,7 +5,7 @@ The driver evaluates **the same compiled UFL expressions as the finite-element s
 (:class:`~clot_fenicsx.constitutive.ClotModel` for stress and driving forces,
 :class:`~clot_fenicsx.return_map.ClotReturnMap` for the local update of d, Cv^{-1} and
 lambda_fm), on a one-cell quadrilateral mesh on ``MPI.COMM_SELF`` with one quadrature point.
-The deformation gradient F and the nonlocal driving force Ybar are ``fem.Constant``\ s, so
+The deformation gradient F and the nonlocal driving force Ybar are ``fem.Constant`` objects, so
 there is no second copy of the model.
 
 Load case (docs/model.md, "Material-point driver"): F = diag(lambda, lambda2, 1),
@@ -54,6 +54,7 @@ __all__ = [
     "DEFAULT_STRETCH_INCREMENT",
     "MaterialPoint",
     "MaterialPointError",
+    "TUNABLE_PARAMETERS",
     "default_steps",
     "run_history",
     "run_uniaxial",
@@ -76,6 +77,31 @@ DEFAULT_STRETCH_INCREMENT = 0.005
 
 #: Quadrature degree on the quadrilateral: one point per cell.
 QUADRATURE_DEGREE = 1
+
+#: Parameters that a :class:`MaterialPoint` can take as ``fem.Constant`` objects (``tunable``):
+#: they enter the compiled expressions only through UFL arithmetic, so a new value needs no
+#: new compilation (tests/test_material_point_tunable.py checks every one against a point
+#: built for that value). The others (n_fib, n_0S, n_monomer, J_cp, the switch constants, the
+#: options) are also used in Python-side arithmetic or decide the expressions' structure.
+TUNABLE_PARAMETERS = ("mu_fib", "lambda_fib", "mu_e_fib", "lambda_e_fib", "phi_fib",
+                      "E_fm_ratio", "H_fm", "mu_m", "lambda_m", "Y0_fib", "Y0_m", "b_S",
+                      "varpi", "hbar", "d_cri")
+
+
+class _TunableParameters:
+    """The attributes of a parameter set with some fields replaced by ``fem.Constant`` objects;
+    derived properties (E_fm_bar, ...) are recomputed from them."""
+
+    def __init__(self, base, constants: dict):
+        self._base, self._constants = base, constants
+
+    def __getattr__(self, name):
+        if name in self._constants:
+            return self._constants[name]
+        prop = getattr(type(self._base), name, None)
+        if isinstance(prop, property):
+            return prop.fget(self)
+        return getattr(self._base, name)
 
 
 class MaterialPointError(RuntimeError):
@@ -122,7 +148,7 @@ class PointValues:
 class MaterialPoint:
     r"""One homogeneous material point of a :class:`~clot_fenicsx.constitutive.ClotModel`.
 
-    ``F`` (3x3), ``Ybar`` and ``dt`` are ``fem.Constant``\ s; :meth:`solve` runs the staggered
+    ``F`` (3x3), ``Ybar`` and ``dt`` are ``fem.Constant`` objects; :meth:`solve` runs the staggered
     local iteration for the F and dt set, starting from the committed state; :meth:`commit`
     accepts it. Every Expression is compiled once, in the constructor.
 
@@ -132,7 +158,8 @@ class MaterialPoint:
     the ``ClotModel``'s own diagnostics.
     """
 
-    def __init__(self, params, *, model=None, tol: float = 1e-10, max_stagger: int = 100):
+    def __init__(self, params, *, model=None, tol: float = 1e-10, max_stagger: int = 100,
+                 tunable: Sequence[str] = ()):
         import ufl
         from dolfinx import fem
         from mpi4py import MPI
@@ -142,10 +169,21 @@ class MaterialPoint:
         from clot_fenicsx.state import InternalState, QuadratureLayout
 
         self.params = params
-        self.model = ClotModel(params) if model is None else model
         self.tol = tol
         self.max_stagger = max_stagger
         self.mesh = compat.unit_square(MPI.COMM_SELF, 1, 1, cell="quadrilateral")
+        self._tunable = {}
+        if tunable:
+            if model is not None:
+                raise ValueError("MaterialPoint: give either a model or tunable parameters")
+            wrong = [n for n in tunable if n not in TUNABLE_PARAMETERS]
+            if wrong:
+                raise ValueError(f"MaterialPoint: {wrong} cannot be tunable; allowed: "
+                                 f"{', '.join(TUNABLE_PARAMETERS)}")
+            self._tunable = {n: fem.Constant(self.mesh, float(getattr(params, n)))
+                             for n in tunable}
+            model = ClotModel(_TunableParameters(params, self._tunable))
+        self.model = ClotModel(params) if model is None else model
         self.layout = QuadratureLayout(self.mesh, QUADRATURE_DEGREE)
         assert self.layout.num_points == 1
         self.state = InternalState(self.layout, self.model.internal_variables)
@@ -174,6 +212,22 @@ class MaterialPoint:
             w_neq(com["Cv_inv"]), w_neq(cur["Cv_inv"]), s.lam_fm, s.d, H_TCA, H_TC, H_unf))
 
     # ------------------------------------------------------------------ state
+    def set_parameters(self, params) -> None:
+        """Use the values of the parameter set ``params`` (a validated ClotParameters) for the
+        tunable parameters; every other field must equal the point's own."""
+        if self._tunable:
+            fixed = {k: v for k, v in params.to_dict().items() if k not in self._tunable}
+            own = {k: v for k, v in self.params.to_dict().items() if k not in self._tunable}
+            if fixed != own:
+                diff = sorted(k for k in fixed if fixed[k] != own.get(k))
+                raise ValueError(f"MaterialPoint.set_parameters: {diff} are not tunable here "
+                                 f"(tunable: {', '.join(self._tunable)})")
+            for name, c in self._tunable.items():
+                c.value = float(getattr(params, name))
+        elif params != self.params:
+            raise ValueError("MaterialPoint.set_parameters: the point has no tunable parameters")
+        self.params = params
+
     def set_F(self, F) -> None:
         self.F.value[:] = np.asarray(F, dtype=np.float64).reshape(3, 3)
 
@@ -252,9 +306,8 @@ class MaterialPoint:
         (T_E,22 increases with lambda2); every trial starts from the committed state."""
         from clot_fenicsx.return_map import ReturnMapError
 
-        fibrin, cells = self.model.fibrin, self.model.cells
-        ftol = 1e-12 * max(fibrin.mu, cells.mu)
-        lo_limit = fibrin.J_cp / lam  # J > J_cp: compaction point
+        ftol = 1e-12 * max(self.params.mu_fib, self.params.mu_m)
+        lo_limit = self.params.J_cp / lam  # J > J_cp: compaction point
 
         def g(x):
             """(T_E,22, values) or None if the trial state is inadmissible (NaN, no return)."""

@@ -134,6 +134,14 @@ def _solve_symmetric3(A, r):
     return x
 
 
+def _number(value) -> float:
+    """A model parameter as a float: a number, or the value of a ``fem.Constant`` (the
+    parameters a material point takes as constants, ``MaterialPoint(tunable=...)``)."""
+    from dolfinx import fem
+
+    return float(value.value) if isinstance(value, fem.Constant) else float(value)
+
+
 class ClotReturnMap:
     """Local update of (d, Cv^{-1}, lambda_fm) of a ``ClotModel`` at all points: the return
     map of ``ClotModel.make_return_map``. It asks the model's terms for their parameters
@@ -269,7 +277,7 @@ class ClotReturnMap:
         if self._global_max(np.array([1.0 if bad else 0.0])) > 0.0:
             raise ReturnMapError("elastic trial tensor Be_tr is not positive definite")
         eps_tr = 0.5 * np.log(b_tr)
-        c = dt / self.model.fibrin.phi
+        c = dt / _number(self.model.fibrin.phi)
         # initial guess: the viscous correction of the last update (the previous staggered
         # pass or step), which is much closer than the elastic predictor; if Newton fails
         # from there, it starts again from the predictor
@@ -305,7 +313,7 @@ class ClotReturnMap:
         st, lay, fibrin = self.state, self.state.layout, self.model.fibrin
         lam_n = st.get("lam_fm", committed=True)
         lam = np.maximum(lam_old, 1.0)
-        cl = dt / fibrin.H_fm
+        cl = dt / _number(fibrin.H_fm)
         sqrt_n = fibrin.n_monomer**0.5
         for it_l in range(1, self.max_iterations + 1):
             lay.set(self._lam, (), lam)

@@ -195,6 +195,25 @@ def test_expression_of_p1_function_is_exact(mesh):
     assert jit.compile_timer.records()[-3].name == "u at qp"
 
 
+def test_expression_constants_that_a_derivative_removes(mesh):
+    # d(3a)/da + b = 3 + b: ``a`` is gone after differentiation, ``b`` must still be read as
+    # b (dolfinx 0.5 / FFCx 0.5 counted the constants differently and gave 3 + a = 4.5)
+    a = dolfinx.fem.Constant(mesh, 1.5)
+    b = dolfinx.fem.Constant(mesh, 2.0)
+    c = dolfinx.fem.Constant(mesh, 7.0)
+    va = ufl.variable(a)
+    expr = ufl.as_vector([ufl.diff(3.0 * va, va) + b, c * b])
+    X = compat.quadrature_points(mesh.topology.cell_type, 1)
+    compiled = compat.expression(expr, X)
+    values = compat.evaluate_expression_on_cells(compiled)
+    np.testing.assert_allclose(values[..., 0], 5.0, rtol=1e-14)
+    np.testing.assert_allclose(values[..., 1], 14.0, rtol=1e-14)
+    b.value = -1.0  # a new value is read without recompiling
+    values = compat.evaluate_expression_on_cells(compiled)
+    np.testing.assert_allclose(values[..., 0], 2.0, rtol=1e-14)
+    np.testing.assert_allclose(values[..., 1], -7.0, rtol=1e-14)
+
+
 def test_quadrature_function_from_expression_integrates_like_the_integrand(comm, mesh):
     """Values written cell by cell into a quadrature space integrate exactly like the UFL
     integrand at the same points: points, weights and dof layout agree."""

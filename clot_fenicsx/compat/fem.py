@@ -53,9 +53,29 @@ def expression(ufl_expr, points: np.ndarray, name: str | None = None):
     with jit.compile_timer.measure(name or "expression", "expression") as rec:
         if not V05:
             ufl_expr = _without_variables(ufl_expr)
+        else:
+            ufl_expr = _constants_aligned(ufl_expr)
         compiled = dolfinx.fem.Expression(ufl_expr, points, **compile_kwargs())
         rec.cache_hit = is_cache_hit(compiled)
     return compiled
+
+
+def _constants_aligned(ufl_expr):
+    """``ufl_expr``, or its derivative-applied form if that has fewer ``fem.Constant`` objects.
+
+    dolfinx 0.5 packs the constants of the expression it is given, FFCx 0.5 numbers those of
+    the expression after applying the derivatives: a constant that only a derivative removes
+    (``diff(3 c, c)``) shifts every later constant, which is then read at a wrong offset
+    without an error. Giving FFCx the expression with the derivatives applied makes both
+    count the same constants (tests/test_compat.py).
+    """
+    from ufl.algorithms.analysis import extract_constants
+
+    before = extract_constants(ufl_expr)
+    if not before:
+        return ufl_expr
+    applied = _without_variables(ufl_expr)
+    return applied if extract_constants(applied) != before else ufl_expr
 
 
 def _without_variables(ufl_expr):
