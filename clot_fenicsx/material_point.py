@@ -360,8 +360,13 @@ class MaterialPoint:
 
 # ---------------------------------------------------------------------- histories
 def run_history(params, case: str, times: Sequence[float], stretches: Sequence[float], *,
-                point: MaterialPoint | None = None, tol: float = 1e-10) -> dict:
+                point: MaterialPoint | None = None, tol: float = 1e-10,
+                keep_on_failure: bool = False) -> dict:
     """Plane-strain uniaxial history lambda(t_k) (t_0 = 0, lambda_0 = 1: the rest state).
+
+    A step whose local problem does not converge raises :class:`MaterialPointError`; with
+    ``keep_on_failure`` the rows up to the last converged step are returned instead, with
+    the error's message under ``"failure"`` (absent when every step converged).
 
     Returns a dict of arrays: the :data:`CSV_COLUMNS` plus ``p`` (pore pressure, MPa),
     ``T_E`` (n, 3, 3), ``Y_fib`` and ``Y_m`` (MPa), the dissipation increments per step ``D_visc``
@@ -397,9 +402,13 @@ def run_history(params, case: str, times: Sequence[float], stretches: Sequence[f
         try:
             lam2, p, v = mp.uniaxial(lam, case, dt, lam2_guess=guess)
         except Exception as exc:
-            raise MaterialPointError(
-                f"step {k}: t = {times[k]:.6g} s, lambda = {lam:.6g}, case {case}: {exc}"
-            ) from exc
+            err = MaterialPointError(
+                f"step {k}: t = {times[k]:.6g} s, lambda = {lam:.6g}, case {case}: {exc}")
+            if keep_on_failure:
+                kept = {key: v[:k] for key, v in rec.items()}
+                kept["failure"] = str(err)
+                return kept
+            raise err from exc
         T11 = float(v.T_E[0, 0]) - p
         rec["t"][k], rec["lam"][k], rec["lam2"][k] = times[k], lam, lam2
         rec["J"][k] = lam * lam2

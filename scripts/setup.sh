@@ -65,6 +65,7 @@ trap hand_back EXIT
 # Package names per release (each checked with apt-cache policy on that release).
 COMMON_PACKAGES=(
   python3-dolfinx python3-gmsh python3-petsc4py python3-mpi4py python3-venv python3-dev
+  python3-scipy                # least squares of clot-fenicsx fit
   openmpi-bin                  # mpirun for scripts/test.sh
   libopenblas0-serial          # MUMPS factorization ~2.7x faster than reference BLAS
   # headless rendering with the pyvista/vtk wheels: the vtk 9.x wheel dlopens libEGL (EGL

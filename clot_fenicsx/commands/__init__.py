@@ -15,7 +15,7 @@ __all__ = ["COMMANDS", "add_command", "standalone_parser"]
 
 #: Sub-command modules, in the order ``clot-fenicsx --help`` lists them.
 COMMANDS: tuple[str, ...] = ("init", "check", "run", "params", "material_point", "demo",
-                             "bench")
+                             "bench", "fit")
 
 
 def add_command(subparsers, name: str, help: str, epilog: str, add_arguments):
