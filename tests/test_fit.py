@@ -65,6 +65,14 @@ def test_fit_recovers_the_parameters_of_synthetic_curves(synthetic, comm):
         np.testing.assert_allclose(serial.stats.std_error, result.stats.std_error, rtol=1e-8)
 
 
+def test_a_parameter_held_at_its_bound_is_reported(synthetic, comm):
+    truth = preset("middle")
+    one = _fit_input(synthetic.curves, ["mu_fib"], [0.8], upper=[0.9 * truth.mu_fib])
+    result = fit(one, comm)
+    assert result.values["mu_fib"] == pytest.approx(0.9 * truth.mu_fib, rel=1e-6)
+    assert any("mu_fib is at its upper bound" in w for w in result.warnings), result.warnings
+
+
 def test_unidentifiable_pair_is_reported(comm, mpi_tmp_path):
     # loaded much faster than the network relaxes (phi/mu_e ~ 10 s, test 0.3 s), the
     # equilibrium and the non-equilibrium fibrin moduli act as one elastic modulus: only
@@ -129,10 +137,15 @@ def _error(tmp_path, toml, csv=None):
 
 
 def test_good_input_reads(tmp_path):
-    fit_input = read_fit_input(_write(tmp_path, 'parameters = ["mu_fib"]\n' + GOOD_CURVE))
-    c = fit_input.curves[0]
+    timed = GOOD_CURVE.replace("stretch_rate = 0.01", 'time_column = "t"').replace(
+        'name = "c"', 'name = "timed"')
+    fit_input = read_fit_input(_write(
+        tmp_path, 'parameters = ["mu_fib"]\n' + GOOD_CURVE + timed,
+        csv="t,stretch,P [kPa]\n5,1.1,1.0\n10,1.2,2.0\n20,1.3,2.5\n"))
+    c, timed = fit_input.curves
     np.testing.assert_allclose(c.stress, [1e-3, 2e-3, 2.5e-3])
     np.testing.assert_allclose(c.time, [10.0, 20.0, 30.0])
+    np.testing.assert_allclose(timed.time, [5.0, 10.0, 20.0])
     assert fit_input.lower[0] == 0.0 and fit_input.log[0]
 
 
