@@ -174,3 +174,25 @@ def test_bad_input_names_file_and_line(tmp_path, toml, csv, expected):
 
     message = _error(tmp_path, toml, csv)
     assert re.search(expected, message), message
+
+
+def test_example_data_file_reads_and_holds_the_truth(tmp_path):
+    from clot_fenicsx.fit import example_toml
+
+    path = tmp_path / "data.toml"
+    path.write_text(example_toml())
+    fit_input = read_fit_input(path)
+    assert fit_input.names == tuple(EXAMPLE_PARAMETERS)
+    assert [c.stretch.size for c in fit_input.curves] == [200, 200, 200]
+    truth = preset("middle")
+    for n, factor in EXAMPLE_PARAMETERS.items():  # the start is 30 % off the truth
+        assert getattr(fit_input.start, n) == pytest.approx(getattr(truth, n) * factor,
+                                                            rel=1e-5)
+    # the data are the truth's curves with 1 % noise: ~1 % scatter about the model
+    from clot_fenicsx.fit import ModelCurves
+
+    model = ModelCurves(fit_input, MPI.COMM_SELF)
+    stress, failure = model.curve_stress(truth, 0)
+    assert failure is None
+    scatter = np.std(fit_input.curves[0].stress / stress - 1.0)
+    assert 0.007 < scatter < 0.013
