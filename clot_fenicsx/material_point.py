@@ -216,8 +216,9 @@ class MaterialPoint:
         """Use the values of the parameter set ``params`` (a validated ClotParameters) for the
         tunable parameters; every other field must equal the point's own."""
         if self._tunable:
+            mine = self.params
             fixed = {k: v for k, v in params.to_dict().items() if k not in self._tunable}
-            own = {k: v for k, v in self.params.to_dict().items() if k not in self._tunable}
+            own = {k: v for k, v in mine.to_dict().items() if k not in self._tunable}
             if fixed != own:
                 diff = sorted(k for k in fixed if fixed[k] != own.get(k))
                 raise ValueError(f"MaterialPoint.set_parameters: {diff} are not tunable here "
@@ -306,8 +307,9 @@ class MaterialPoint:
         (T_E,22 increases with lambda2); every trial starts from the committed state."""
         from clot_fenicsx.return_map import ReturnMapError
 
-        ftol = 1e-12 * max(self.params.mu_fib, self.params.mu_m)
-        lo_limit = self.params.J_cp / lam  # J > J_cp: compaction point
+        p = self.params
+        ftol = 1e-12 * max(p.mu_fib, p.mu_m)
+        lo_limit = p.J_cp / lam  # J > J_cp: compaction point
 
         def g(x):
             """(T_E,22, values) or None if the trial state is inadmissible (NaN, no return)."""

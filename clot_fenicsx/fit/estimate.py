@@ -62,7 +62,7 @@ class ModelCurves:
         p = np.where(self.fit.log, np.exp(z), z)
         return {n: float(v) for n, v in zip(self.fit.names, p)}
 
-    def params(self, z) -> ClotParameters:
+    def parameter_set(self, z) -> ClotParameters:
         return self.fit.start.replace(**self.values(z))
 
     def _point(self, params: ClotParameters) -> MaterialPoint:
@@ -115,7 +115,7 @@ class ModelCurves:
         mine = []
         for t, (i, c) in enumerate(tasks):
             if t % self.comm.size == self.comm.rank:
-                stress, _ = self.curve_stress(self.params(zs[i]), c)
+                stress, _ = self.curve_stress(self.parameter_set(zs[i]), c)
                 mine.append((i, c, self.residual_of(stress, c)))
         out = [[None] * len(self.fit.curves) for _ in zs]
         for part in self.comm.allgather(mine):
@@ -140,7 +140,7 @@ class FitResult:
     names: tuple[str, ...]
     start: dict
     values: dict
-    params: ClotParameters
+    parameters: ClotParameters
     stats: FitStatistics
     rms: dict  # per curve: RMS error (MPa)
     rms_relative: dict  # per curve: RMS error / stress range
@@ -234,12 +234,12 @@ def fit(fit_input: FitInput, comm=None) -> FitResult:
     z = res.x
     stats = _statistics(res.jac, res.fun, z, fit_input.log)
     final, start = model.values(z), model.values(z0)
-    params = model.params(z)
+    params = model.parameter_set(z)
 
     # the curves at the start and at the optimum (for rms, failures and figures)
     def curves_at(zz):
         tasks = list(range(len(fit_input.curves)))
-        mine = [(c, *model.curve_stress(model.params(zz), c)) for c in tasks
+        mine = [(c, *model.curve_stress(model.parameter_set(zz), c)) for c in tasks
                 if c % model.comm.size == model.comm.rank]
         out = [None] * len(tasks)
         for part in model.comm.allgather(mine):
@@ -257,7 +257,7 @@ def fit(fit_input: FitInput, comm=None) -> FitResult:
     warnings = list(fit_input.warnings) + _warnings(fit_input, z, lo, hi, res, stats, failures)
     runs = model.comm.allreduce(model.curve_runs)
     return FitResult(
-        names=names, start=start, values=final, params=params, stats=stats, rms=rms,
+        names=names, start=start, values=final, parameters=params, stats=stats, rms=rms,
         rms_relative=rel, failures=failures, evaluations=counter["sets"], curve_runs=runs,
         optimizer={"method": "trf", "status": int(res.status), "message": str(res.message),
                    "nfev": int(res.nfev), "njev": int(res.njev or 0), "cost": float(res.cost),

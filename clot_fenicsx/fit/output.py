@@ -50,7 +50,7 @@ def write_outputs(result: FitResult, fit_input: FitInput, out, plots: bool = Tru
     """Write parameters.toml, fit.json and the figures into ``out``; returns the summary."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    result.params.to_toml(out / "parameters.toml")
+    result.parameters.to_toml(out / "parameters.toml")
     data = summary(result, fit_input)
     (out / "fit.json").write_text(json.dumps(jsonable(data), indent=2) + "\n", encoding="utf-8")
     if plots:
