@@ -109,20 +109,21 @@ def test_plate_band_width_and_peak_grow_with_cd(plate):
 @demo
 def test_plate_cracks_run_to_separation(plate):
     """The crack starts at the hole and separates the plate (force < 5 % of the peak and a
-    broken band to the outer edge) on every mesh of the ladder, at the same load-point
-    displacement within 2 % (measured 1.910-1.928 mm with dolfinx 0.5, 1.910-1.917 mm with
-    0.9). (Not asserted: c_d0/beta_d = 0.09 mm^2 separates with dolfinx 0.5 but stalls at
-    18 % of its peak with 0.9, |R| 4x the tolerance; the widest band, 1.44 mm^2, stalls at
-    16 % with both: docs/fracture.md, "Where it stands".)"""
+    broken band to the outer edge) in every case, the mesh ladder at the same load-point
+    displacement within 2 % (measured 1.877-1.893 mm with dolfinx 0.5), and a wider band
+    (larger c_d0/beta_d) separates later (measured 1.810 / 1.893 / 2.033 mm for 0.09 / 0.36 /
+    1.44 mm^2). Before the cap of the nonlocal source was raised to twice the breaking excess
+    (docs/fracture.md, "The cap of the nonlocal source") 0.09 and 1.44 mm^2 stalled."""
     res = plate[0]["results"]
     print("separated", res["separated"], "at", res["separation_displacements_mm"])
-    ladder = ["mesh_h0.3", "mesh_h0.2", "mesh_h0.15"]
-    for name in ladder:
+    for name in ["mesh_h0.3", "mesh_h0.2", "mesh_h0.15", "cd_0.09", "cd_1.44"]:
         assert res["separated"][name] is True, name
         assert res["initiation_sites"][name] == "hole", name
         assert res["dissipated_energies_mJ"][name] > 0, name
-    u = np.array([res["separation_displacements_mm"][k] for k in ladder])
+    sep = res["separation_displacements_mm"]
+    u = np.array([sep[k] for k in ["mesh_h0.3", "mesh_h0.2", "mesh_h0.15"]])
     assert (u.max() - u.min()) / u.mean() < 0.02
+    assert sep["cd_0.09"] < sep["mesh_h0.15"] < sep["cd_1.44"]
 
 
 @demo

@@ -21,11 +21,12 @@ WORLD = MPI.COMM_WORLD
 
 
 #: load-point displacement (mm) at which the quick plate separates with the damage-increment
-#: limit 0.1: measured 1.9279 serially (twice) and 1.9279 / 1.9199 on 2 ranks (MUMPS on 2
-#: ranks is not bit-reproducible from run to run, and the post-peak path follows round-off
-#: within a few load increments of ~0.005 mm there; without the limit one 2-rank run stalled
-#: at 61 % of the peak)
-U_SEPARATION = 1.926
+#: limit 0.1 and the nonlocal source capped at twice the breaking excess: measured 1.8854 on
+#: 1 and on 2 ranks (the cap at 1.25 times the excess gave 1.9279; MUMPS on 2 ranks is not
+#: bit-reproducible from run to run, and the post-peak path follows round-off within a few
+#: load increments of ~0.005 mm there; without the limit one 2-rank run stalled at 61 % of
+#: the peak)
+U_SEPARATION = 1.885
 
 
 def test_quick_plate_separates(mpi_tmp_path):
@@ -48,7 +49,7 @@ def test_quick_plate_separates(mpi_tmp_path):
     summary = result.summary()
     assert summary["separated"] is True and summary["crack_band_connected"] is True
     assert F[-1] < 0.05 * F[i] and summary["force_end_over_max"] < 0.05
-    assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1650
+    assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1646
     assert abs(u[-1] - U_SEPARATION) < 0.015  # mm, 1 and 2 ranks
     assert np.all(np.diff(d) >= 0.0) and d[-1] > 0.99 * case.params.d_cri
     # crack measures (clot_fenicsx.crack): the crack starts at the hole before the peak and

@@ -65,6 +65,10 @@ from .fibrin import FibrinNetwork
 from .permeability import Permeability
 from .protocol import InternalVariable, MaterialState
 
+#: the cap of the nonlocal source in multiples of the breaking excess Y_b - 1
+#: (``ClotModel.saturated_driving_force``)
+SATURATION_FACTOR = 2.0
+
 __all__ = ["ClotModel"]
 
 
@@ -249,11 +253,17 @@ class ClotModel:
 
     @property
     def saturated_driving_force(self):
-        """Y_sat = 1 + ln(10/f_res)/b_S: d(Y_sat) = d_cri (1 - f_res/10), so damage is
-        saturated beyond it (None if f_res = 0)."""
+        """Y_sat = 1 + SATURATION_FACTOR (Y_b - 1), the cap of the nonlocal source, with
+        Y_b = 1 + ln(k/f_res)/b_S the driving force at which a point is broken (f = f_res/k,
+        k = ``Damage.BREAKING_SPAN``); None if f_res = 0. Twice the breaking excess: in a
+        crack band one element wide Ybar (P1, its length shrunk by t_min) is about 0.6 of
+        the local Y, so a cap just above Y_b (the earlier 1 + ln(10/f_res)/b_S, 1.25 times
+        the excess) left Ybar below Y_b there and the band stretched without breaking
+        (docs/fracture.md, "The cap of the nonlocal source")."""
         if not self.damage.has_residual:
             return None
-        return 1.0 + math.log(10.0 / self.f_res) / self.damage.b_S
+        excess = math.log(self.damage.BREAKING_SPAN / self.f_res) / self.damage.b_S
+        return 1.0 + SATURATION_FACTOR * excess
 
     def breaking_weight(self, d, H_TC):
         """Weight s(d) in [0, 1] of the residual solid (UFL; 0 if f_res = 0): 0 while
@@ -376,7 +386,7 @@ class ClotModel:
         and guarded against iterates beyond the compaction point.
 
         Cap (f_res > 0): the local driving force is capped at Y_sat, beyond which d is
-        saturated (f < f_res/10), and breaking points hand it over to Y_sat with the
+        saturated (f = (f_res/2)^2), and breaking points hand it over to Y_sat with the
         breaking weight w of their energy (w = 1: broken, residual solid, no Y of their own);
         without the cap Y of a stretched crack band grows towards the 8-chain locking
         (Y ~ 1e3-1e4) and dominates the residual without changing any d. The cap is C1: Y
