@@ -11,7 +11,9 @@ J = det F, C^{-1} = F^{-1} F^{-T}:
   with Darcy's law w_F = -k(n_F) (grad_x p - rho^FR b) (equ:momentum_Fluid_rewritten_1),
   backward Euler, multiplied by dt:
       int (J - J_n) q dV + dt int J k C^{-1} Grad p . Grad q dV = 0
-  (impermeable faces are the natural condition; drained faces have p = 0);
+  (impermeable faces are the natural condition; drained faces have p = 0); the model's
+  ``crack_drainage`` c adds dt int c p q dV (broken points exchanging fluid with the open
+  crack at the ambient pressure 0);
 * nonlocal equation (equ:evolution_nonlocal_Y) divided by beta_d, in the current
   configuration, with zero microtraction on the boundary (natural condition):
       int (Ybar - Y_eqv) z J dV + int l^2 J C^{-1} Grad Ybar . Grad z dV = 0,
@@ -98,6 +100,9 @@ class CoupledForms:
         k = model.permeability_of(J)
         flux_ref = J * k * Cinv * ufl.grad(p)  # = -J F^{-1} w_F (no body force)
         R_p = (J - J_n) * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
+        drainage = model.crack_drainage(s)
+        if drainage is not None:  # broken points drain into the open crack (p -> 0)
+            R_p += self.dt * drainage * p * q * dx
         self.darcy_velocity = -k * (F2inv.T * ufl.grad(p))  # w_F (current config), mm/s
 
         # nonlocal driving force: the model's source term, with its caps and feasibility

@@ -21,12 +21,13 @@ WORLD = MPI.COMM_WORLD
 
 
 #: load-point displacement (mm) at which the quick plate separates with the damage-increment
-#: limit 0.1 and the nonlocal source capped at twice the breaking excess: measured 1.8854 on
-#: 1 and on 2 ranks (the cap at 1.25 times the excess gave 1.9279; MUMPS on 2 ranks is not
+#: limit 0.1, the nonlocal source capped at twice the breaking excess and broken points
+#: draining into the crack (tau_drain): measured 1.8680 on 1 and on 2 ranks (without the
+#: drainage 1.8854; the cap at 1.25 times the excess gave 1.9279; MUMPS on 2 ranks is not
 #: bit-reproducible from run to run, and the post-peak path follows round-off within a few
 #: load increments of ~0.005 mm there; without the limit one 2-rank run stalled at 61 % of
 #: the peak)
-U_SEPARATION = 1.885
+U_SEPARATION = 1.868
 
 
 def test_quick_plate_separates(mpi_tmp_path):

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import notched_half_strip
+from helpers import SubField, global_max, notched_half_strip, tagged_rectangle
 from mpi4py import MPI
 
 from clot_fenicsx.boundary import Displacement
@@ -219,3 +219,49 @@ def test_stress_is_continuous_through_breaking(point):
     assert fine < 0.35 * coarse
     # the ends: the degraded 8-chain stress and the residual solid (both positive in tension)
     assert P[0] > P[-1] > 0.0
+
+
+# --- drainage of broken points into the open crack (tau_drain) -----------------------------------
+
+def _drained_block(d_value, top_moves):
+    """A 1 x 1 mm block of the controlled "middle" clot (impermeable faces), damage d_value
+    everywhere; the right face moves out at 0.01 mm/s, the top too if ``top_moves``.
+    Returns (problem, the accepted records)."""
+    msh, tags, groups = tagged_rectangle(WORLD, 1.0, 1.0, 2, 2)
+    conditions = [Displacement("left", 0), Displacement("bottom", 1),
+                  Displacement("right", 0, rate=0.01)]
+    if top_moves:
+        conditions.append(Displacement("top", 1, rate=0.01))
+    pb = CoupledProblem(msh, tags, groups, ClotModel(CONTROLLED), conditions, prefix="drain_")
+    d = np.full_like(pb.state.get("d"), d_value)
+    pb.state.set("d", d)
+    pb.state.commit()
+    records = Simulation(pb, TimeStepping(t_end=2.0, dt=0.5)).run()
+    return pb, records
+
+
+def test_broken_points_drain_into_the_crack():
+    """A broken block (f = f_res/4 everywhere: breaking weight 1) expanded biaxially at a
+    uniform rate exchanges fluid with the crack: the volume balance (J - J_n) + dt c p = 0
+    with c = 1/(tau_drain mu_r) gives the closed form p = -tau_drain mu_r (J - J_n)/dt (no
+    flux: p is uniform). Intact points do not drain: the same block undamaged, pulled with
+    its top free, keeps J = 1 (undrained, impermeable)."""
+    p = CONTROLLED
+    assert p.tau_drain > 0.0
+    mu_r, _ = ClotModel(p).residual_moduli()
+    pb, records = _drained_block(p.d_cri * (1.0 - 0.25 * p.f_res), top_moves=True)
+    assert len(records) == 4
+    J, J_n = (1.0 + 0.01 * 2.0) ** 2, (1.0 + 0.01 * 1.5) ** 2
+    expected = -p.tau_drain * mu_r * (J - J_n) / 0.5
+    pressure = SubField(pb.W.sub(1), pb.w).values()
+    assert global_max(WORLD, np.abs(pressure - expected)) < 1e-8 * abs(expected)
+
+    pb, records = _drained_block(0.0, top_moves=False)
+    assert len(records) == 4
+    J_q = pb.layout.evaluator(pb.forms.J)()
+    assert global_max(WORLD, np.abs(J_q - 1.0)) < 1e-9
+
+
+def test_drainage_needs_broken_points():
+    with pytest.raises(ValueError, match="tau_drain = 0.001 needs broken points.*f_res > 0"):
+        preset("middle").with_overrides({"tau_drain": 1e-3})

@@ -62,6 +62,10 @@ class NeoHookeanSolid:
         """Y = 0 (no damage; no compaction point to guard)."""
         return self.local_driving_force(s)
 
+    def crack_drainage(self, s):
+        """None: no broken points."""
+        return None
+
     def damage_energy_release(self, s):
         """None: no damage."""
         return None

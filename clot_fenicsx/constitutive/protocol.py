@@ -126,6 +126,12 @@ class MaterialModel(Protocol):
         such as ``guard * sqrt(J - J_cp)``, NaN beyond the compaction point."""
         ...
 
+    def crack_drainage(self, s: MaterialState):
+        """Coefficient c >= 0 (1/(MPa s), UFL) of a fluid exchange with the ambient, c p per
+        unit reference volume and time, in the volume balance (broken points draining into
+        the open crack); None for none."""
+        ...
+
     def damage_energy_release(self, s: MaterialState):
         """The energy released per unit damage increase, Y^fib + Y^m = -(1/J) dW/dd (UFL,
         MPa: per unit current volume; the crack measures' dissipation); None for a model

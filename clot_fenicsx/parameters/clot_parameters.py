@@ -204,6 +204,14 @@ class ClotParameters:
         "only a soft solid of f_res × the intact moduli (and J > J_cp); 0 = off",
         "not in the paper: softening control of full damage (docs/parameters.md)",
         "softening_control", UNIT_RIGHT_OPEN)
+    tau_drain: float = _param(
+        0.0, "τ_drain", "s",
+        "drainage time of broken points: the pore pressure of a point with breaking weight s "
+        "relaxes towards the ambient pressure 0 of the open crack, a fluid exchange "
+        "s p/(τ_drain μ_r) per unit volume and time (μ_r the residual solid's shear "
+        "modulus); needs f_res > 0; 0 = off",
+        "not in the paper: softening control of full damage (docs/parameters.md)",
+        "softening_control", NON_NEGATIVE)
 
     # ---- validation ------------------------------------------------------------------
     def __post_init__(self) -> None:

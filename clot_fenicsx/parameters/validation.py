@@ -121,6 +121,12 @@ def check_consistency(p, tolerance: float) -> None:
             f"J_cp = {p.J_cp!r} is inconsistent with n_0S = {p.n_0S!r}: the compaction point "
             f"is J_cp := n_0S (text after equ:free_energy_component_physical_chain_eq); "
             f"set J_cp equal to n_0S (J_cp = {p.n_0S!r})", "J_cp", p.J_cp)
+    if p.tau_drain > 0.0 and p.f_res <= 0.0:
+        raise ParameterError(
+            f"tau_drain = {p.tau_drain!r} needs broken points to drain, but f_res = "
+            f"{p.f_res!r}: a point is broken only with f_res > 0 (docs/parameters.md, "
+            f"\"Loading past the peak force\"); set f_res > 0 or tau_drain = 0", "tau_drain",
+            p.tau_drain)
     # beta_0 = L^-1(Lambda_0/sqrt(n)) with Lambda_0 = lambda_sw0 at the undeformed state
     # (lambda_fm = 1) exists only below the locking stretch sqrt(n).
     if p.lambda_sw0 >= math.sqrt(p.n_monomer):
