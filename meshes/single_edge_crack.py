@@ -68,11 +68,11 @@ class SingleEdgeCrackDimensions:
     """
 
     width: float = 20.0
-    height: float = 50.0
-    crack_length: float = 5.0
+    height: float = 60.0
+    crack_length: float = 12.0
     notch_tip_radius: float = 0.15
-    pin_radius: float = 2.5
-    pin_offset: float = 17.5
+    pin_radius: float = 4.5
+    pin_offset: float = 20.0
     refine_half_height: float = 1.0
     refine_behind: float = 1.0
 

@@ -304,7 +304,7 @@ def test_named_resolutions():
     (plate_hole.build, {"thickness": 1.0}, "unknown dimension"),
     (plate_hole.build, {"h_min": 2.0, "h_max": 1.0}, "h_min"),
     (single_edge_crack.build, {"crack_length": 25.0}, "crack_length"),
-    (single_edge_crack.build, {"pin_offset": 24.0}, "pin_offset"),
+    (single_edge_crack.build, {"pin_offset": 27.0}, "pin_offset"),
     (double_edge_crack.build, {"crack_length": 11.0}, "crack_length"),
     (double_edge_crack.build, {"h_hole": 0.5}, "no holes"),
 ])

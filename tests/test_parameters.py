@@ -66,6 +66,7 @@ TABLE_VALUES = {
     "degrade_compaction": True,
     "tau_d": 0.0,
     "f_res": 0.0,
+    "residual_ratio": 1.0,
     "tau_drain": 0.0,
 }
 N_FIB = {"low": 0.15, "middle": 0.35, "high": 0.643}

@@ -105,12 +105,17 @@ def test_broken_point(point):
     W, Y, P = point(F, d_broken)
     assert np.isfinite(W) and np.all(np.isfinite(P)) and Y == 0.0
     mu_0 = p.n_fib * p.n_0S * p.mu_fib + (1 - p.n_fib) * p.mu_m
-    # the residual solid is neo-Hookean with (mu_r, lambda_r) = f_res (mu_0, lambda_0): its
-    # closed-form stress P_11 = mu_r (F_11 - 1/F_11) + lambda_r ln J / F_11 (J = 3 > 1: no barrier)
-    mu_r = p.f_res * mu_0
-    lam_r = p.f_res * (p.n_fib * p.lambda_fib + (1 - p.n_fib) * p.lambda_m)
+    # the residual solid is neo-Hookean with (mu_r, lambda_r) = r f_res (mu_0, lambda_0), r the
+    # residual_ratio: its closed-form stress P_11 = mu_r (F_11 - 1/F_11) + lambda_r ln J / F_11
+    # (J = 3 > 1: no barrier)
+    mu_r = p.residual_ratio * p.f_res * mu_0
+    lam_r = p.residual_ratio * p.f_res * (p.n_fib * p.lambda_fib + (1 - p.n_fib) * p.lambda_m)
     assert P[0, 0] == pytest.approx(mu_r * (30.0 - 1.0 / 30.0) + lam_r * np.log(3.0) / 30.0,
                                     rel=1e-9)
+    assert ClotModel(p).residual_moduli() == pytest.approx((mu_r, lam_r), rel=1e-12)
+    # residual_ratio scales both moduli (the single-edge study uses 0.1)
+    soft = ClotModel(p.replace(residual_ratio=0.1)).residual_moduli()
+    assert soft == pytest.approx((0.1 * mu_r, 0.1 * lam_r), rel=1e-12)
     # compaction: the intact barrier survives (P -> -inf as J -> J_cp)
     J = p.J_cp * 1.001
     _, _, P_c = point(np.diag([J, 1.0, 1.0]), d_broken)

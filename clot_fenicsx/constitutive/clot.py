@@ -461,15 +461,17 @@ class ClotModel:
         """(mu_r, lambda_r), MPa: the moduli of the residual solid of the fracture
         softening control (``residual_energy``), a definition of that softening control:
 
-            mu_r = f_res (n^fib n_0S mu^fib + n^m mu^m),  lambda_r = f_res (n^fib lambda_l^fib
-            + n^m lambda_l^m),
+            mu_r = r f_res (n^fib n_0S mu^fib + n^m mu^m),  lambda_r = r f_res (n^fib
+            lambda_l^fib + n^m lambda_l^m),
 
-        f_res times the linear combination of the equilibrium constants of the constituents
+        r = ``residual_ratio`` times f_res times the linear combination of the equilibrium
+        constants of the constituents
         (of the order of, but not equal to, ``initial_moduli``: the fracture paths were
         calibrated with these, so they stay as they are)."""
         p = self.params
-        return (self.f_res * (self.n_fib * self.n_0S * p.mu_fib + self.n_m * p.mu_m),
-                self.f_res * (self.n_fib * p.lambda_fib + self.n_m * p.lambda_m))
+        k = p.residual_ratio * self.f_res
+        return (k * (self.n_fib * self.n_0S * p.mu_fib + self.n_m * p.mu_m),
+                k * (self.n_fib * p.lambda_fib + self.n_m * p.lambda_m))
 
     @property
     def critical_damage(self) -> float:

@@ -201,9 +201,16 @@ class ClotParameters:
     f_res: float = _param(
         0.0, "f_res", "-",
         "residual stiffness: points with f = 1 − d/d_cri < f_res are broken (a crack) and keep "
-        "only a soft solid of f_res × the intact moduli (and J > J_cp); 0 = off",
+        "only a soft solid of r_res f_res × the intact moduli (and J > J_cp); 0 = off",
         "not in the paper: softening control of full damage (docs/parameters.md)",
         "softening_control", UNIT_RIGHT_OPEN)
+    residual_ratio: float = _param(
+        1.0, "r_res", "-",
+        "stiffness of the residual solid of broken points relative to f_res: its moduli are "
+        "r_res f_res × the constituents' linear moduli; it bridges an opened crack with a "
+        "stress ~ r_res f_res μ λ that grows with the opening stretch λ",
+        "not in the paper: softening control of full damage (docs/parameters.md)",
+        "softening_control", UNIT_LEFT_OPEN)
     tau_drain: float = _param(
         0.0, "τ_drain", "s",
         "drainage time of broken points: the pore pressure of a point with breaking weight s "

@@ -42,15 +42,21 @@ FIBRIN = (("high", 0.643), ("middle", 0.35), ("low", 0.15))
 RATES = ((1 / 3, "1/3"), (1 / 6, "1/6"), (1 / 20, "1/20"), (1 / 40, "1/40"), (1 / 80, "1/80"),
          (1 / 200, "1/200"))
 LEVELS = (3.33, 10.0, 15.0, 20.0, 24.0)  # mm, Figs. 15, 16, 18
+#: the softening control's residual solid, relative to f_res (``residual_ratio``): the crack
+#: of this specimen opens to stretches of 30-50 of its broken elements, where the residual
+#: solid of ratio 1 still bridges 7 % of the peak force (docs/fracture.md, "Drainage of
+#: broken points"); 0.1 lets it separate. The plate keeps 1 (with 0.1 its finest quick mesh
+#: stalls after the peak).
+RESIDUAL_RATIO = 0.1
 
-FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 24.0, "du": 0.25, "growth": 1.5,
+FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 40.0, "du": 0.25, "growth": 1.5,
         "stagger_tol": 1e-7,
         "du_max": 0.5, "stop_drop": None, "every": 10, "levels": LEVELS,
-        "rates_u_end": 24.0, "rates_stop_drop": 0.02, "max_cutbacks": 6, "petsc": None}
+        "rates_u_end": 40.0, "rates_stop_drop": 0.02, "max_cutbacks": 6, "petsc": None}
 QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1.0},
-         "cd": 0.64, "u_end": 22.0, "du": 0.25, "growth": 1.5, "stagger_tol": 1e-5,
+         "cd": 0.64, "u_end": 35.0, "du": 0.25, "growth": 1.5, "stagger_tol": 1e-5,
          "du_max": 1.5, "stop_drop": 0.02, "every": 4, "levels": (3.33, 10.0),
-         "rates_u_end": 22.0, "rates_stop_drop": 0.02, "max_cutbacks": 4,
+         "rates_u_end": 35.0, "rates_stop_drop": 0.02, "max_cutbacks": 4,
          "petsc": {"snes_max_it": 15}, "rates": (0, 3, 5)}
 FULL["rates"] = tuple(range(len(RATES)))
 
@@ -122,7 +128,10 @@ def _case(name, label, preset_name, rate, cfg, u_end, stop_drop, levels):
     params = preset(preset_name)
     if cfg["cd"] is not None:
         params = params.replace(cd0_over_beta=cfg["cd"])
-    params = model_parameters(params, cfg.get("softening_control", True), rate)
+    softening_control = cfg.get("softening_control", True)
+    params = model_parameters(params, softening_control, rate)
+    if softening_control:
+        params = params.replace(residual_ratio=RESIDUAL_RATIO)
     return Case(name=name, label=label, specimen=_specimen(cfg), params=params,
                 setup=_setup_for(rate, u_end), rate=rate, u_end=u_end, du=cfg["du"],
                 du_max=cfg["du_max"], stop_drop=stop_drop, snapshots=levels,
