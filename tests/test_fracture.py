@@ -126,8 +126,8 @@ def test_single_edge_specimen_separates_from_the_notch(mpi_tmp_path):
     meshes/README.md: a = 12 mm, R_pin = 4.5 mm) is loaded to complete separation: the crack
     starts at the notch tip, crosses the 8 mm ligament to the free edge, and the force falls
     below 5 % of its maximum, while the pin-bearing zones stay below 25 % of the notch's
-    damage (docs/fracture.md, "Drainage of broken points"; serial only, ~6 CPU minutes; the
-    2-rank run is in docs/fracture.md)."""
+    damage (docs/fracture.md, "Drainage of broken points"; serial only, ~5 CPU minutes:
+    288 s measured; the 2-rank run is in docs/fracture.md)."""
     cfg = sent.settings(True)
     cfg["max_cutbacks"] = 12
     case = sent._case("sent_separation", "middle", "middle", sent.RATE_10_MM_PER_MIN, cfg,

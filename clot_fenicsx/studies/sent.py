@@ -43,7 +43,7 @@ RATES = ((1 / 3, "1/3"), (1 / 6, "1/6"), (1 / 20, "1/20"), (1 / 40, "1/40"), (1 
          (1 / 200, "1/200"))
 LEVELS = (3.33, 10.0, 15.0, 20.0, 24.0)  # mm, Figs. 15, 16, 18
 #: the softening control's residual solid, relative to f_res (``residual_ratio``): the crack
-#: of this specimen opens to stretches of 30-50 of its broken elements, where the residual
+#: of this specimen opens its broken cells to J = 2-130 (measured), where the residual
 #: solid of ratio 1 still bridges 7 % of the peak force (docs/fracture.md, "Drainage of
 #: broken points"); 0.1 lets it separate. The plate keeps 1 (with 0.1 its finest quick mesh
 #: stalls after the peak).
