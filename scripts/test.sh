@@ -38,14 +38,15 @@ if [ -t 1 ]; then color=--color=yes; else color=--color=no; fi
 # A rank stuck in a collective would hang the run forever: abort the MPI run after this long.
 mpi_timeout=${CLOT_FENICSX_MPI_TEST_TIMEOUT:-1800}
 
-run "serial" "$PY" -m pytest tests "$@"
+# --durations: the slowest tests of each run in the log, so that CI time can be attributed
+run "serial" "$PY" -m pytest tests --durations=20 "$@"
 # yield_when_idle: a rank waiting in a collective gives its core back (~25 % faster when the
 # machine is busy; tests/conftest.py gathers every test phase over the ranks).
 run "mpirun -n 2" mpirun -n 2 --oversubscribe --timeout "$mpi_timeout" --mca mpi_yield_when_idle 1 \
   -x OMPI_ALLOW_RUN_AS_ROOT -x OMPI_ALLOW_RUN_AS_ROOT_CONFIRM -x CLOT_FENICSX_JIT_CACHE \
   -x VTK_DEFAULT_OPENGL_WINDOW -x OMP_NUM_THREADS -x OPENBLAS_NUM_THREADS \
   -x PYTHONDONTWRITEBYTECODE \
-  "$PY" -m pytest tests "$color" -m "not skip_in_parallel" "$@"
+  "$PY" -m pytest tests "$color" --durations=20 -m "not skip_in_parallel" "$@"
 
 if [ $status -eq 0 ]; then
   echo "[test] all runs passed"

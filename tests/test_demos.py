@@ -150,6 +150,34 @@ def test_sent_fibrin_strength_grows_with_fibrin(fibrin):
     assert u[0] > u[1] > u[2]
 
 
+@demo
+def test_sent_low_fibrin_separates_from_the_notch(fibrin):
+    """Figs. 15c-e: the low-fibrin specimen (default grips of meshes/README.md: a = 12 mm,
+    R_pin = 4.5 mm) is loaded to complete separation: the crack starts at the notch tip
+    (12, 0), crosses the 8 mm ligament to the free edge and the force falls below 5 % of its
+    maximum, while the pin-bearing zones stay below 25 % of the notch's damage
+    (docs/fracture.md, "Drainage of broken points"). Measured with dolfinx 0.5: separated at
+    u_y = 20.25 mm, peak 0.1028 N at 18.93 mm, crack 8.05 mm."""
+    summary = fibrin[0]
+    case = summary["cases"]["fibrin_low"]
+    crack = summary["results"]["low_crack"]
+    where = summary["results"]["low_damage_location_end"]
+    print(crack, where)
+    assert case["status"] == "separated", case["failure"]
+    assert crack["separated"] and case["crack_band_connected"]
+    assert crack["force_end_over_max"] < 0.05
+    assert crack["initiation_site"] == "notch"
+    x, y = crack["initiation_point"]
+    assert math.hypot(x - 12.0, y) < 0.5
+    assert crack["initiation_displacement"] <= case["critical_displacement_mm"]
+    assert 7.5 < crack["crack_length_mm"] < 8.5  # the 8 mm ligament
+    d_cri = case["parameters"]["d_cri"]
+    assert where["d_notch"] > 0.99 * d_cri
+    assert where["d_grips"] < 0.25 * where["d_notch"]
+    claim = [c for c in summary["claims"] if c["figure"] == "Figs. 15c-e"]
+    assert len(claim) == 1 and claim[0]["holds"] is True
+
+
 # --------------------------------------------------------------------------- regularization
 
 @demo

@@ -15,7 +15,7 @@ import pytest
 from mpi4py import MPI
 
 from clot_fenicsx.driver import run_case
-from clot_fenicsx.studies import plate_hole, sent
+from clot_fenicsx.studies import plate_hole
 
 WORLD = MPI.COMM_WORLD
 
@@ -118,35 +118,3 @@ def test_damage_increment_must_be_a_fraction():
         with pytest.raises(ValueError, match="damage_increment"):
             TimeStepping(t_end=1.0, dt=0.1, damage_increment=bad)
     assert TimeStepping(t_end=1.0, dt=0.1, damage_increment=0.05).damage_increment == 0.05
-
-
-@pytest.mark.skip_in_parallel
-def test_single_edge_specimen_separates_from_the_notch(mpi_tmp_path):
-    """The quick single-edge specimen (middle fibrin, 10 mm/min; the default grips of
-    meshes/README.md: a = 12 mm, R_pin = 4.5 mm) is loaded to complete separation: the crack
-    starts at the notch tip, crosses the 8 mm ligament to the free edge, and the force falls
-    below 5 % of its maximum, while the pin-bearing zones stay below 25 % of the notch's
-    damage (docs/fracture.md, "Drainage of broken points"; serial only, ~5 CPU minutes:
-    288 s measured; the 2-rank run is in docs/fracture.md)."""
-    cfg = sent.settings(True)
-    cfg["max_cutbacks"] = 12
-    case = sent._case("sent_separation", "middle", "middle", sent.RATE_10_MM_PER_MIN, cfg,
-                      40.0, None, ())
-    case = dataclasses.replace(case, stop_at_separation=True, every=0, damage_increment=0.1)
-    result = run_case(case, mpi_tmp_path, WORLD, prefix="fracture_sent_")
-    s = result.summary()
-    print({k: s[k] for k in ("status", "peak_force_N", "critical_displacement_mm",
-                             "last_displacement_mm", "force_end_over_max", "crack_length_mm",
-                             "initiation_point", "initiation_displacement")})
-    assert result.status == "separated", result.failure
-    assert s["separated"] and s["crack_band_connected"] and s["force_end_over_max"] < 0.05
-    assert 0.20 < s["peak_force_N"] < 0.23  # measured 0.2156 N at u = 21.56 mm
-    assert s["initiation_site"] == "notch"
-    x, y = s["initiation_point"]
-    assert math.hypot(x - 12.0, y) < 0.5  # at the notch tip (12, 0)
-    assert s["initiation_displacement"] <= s["critical_displacement_mm"]
-    assert 7.5 < s["crack_length_mm"] < 8.5  # the 8 mm ligament
-    where = sent.damage_location(result, result.last_snapshot)
-    d_cri = case.params.d_cri
-    assert where["d_notch"] > 0.99 * d_cri
-    assert where["d_grips"] < 0.25 * where["d_notch"]  # measured 0.120 / 0.800

@@ -61,12 +61,22 @@ def _setup_for(ratio: float):
         def u_y(problem, t):
             return ratio * SHEAR_RATE * t
 
+        d = specimen.dimensions
+
+        def near(tip):  # within one notch-tip diameter of a notch tip
+            def inside(p):
+                return np.hypot(p[:, 0] - tip[0], p[:, 1] - tip[1]) <= 4.0 * d.notch_tip_radius
+            return inside
+
         return CaseSetup(
             conditions=[Displacement("bottom", 0), Displacement("bottom", 1),
                         Displacement("top", 0, rate=SHEAR_RATE),
                         Displacement("top", 1, rate=ratio * SHEAR_RATE)],
             reaction=("top", 0),
             probes={"F_y": ("top", 1), "u_y": u_y},
+            # separated: the shear force below 5 % of its maximum and a broken band from
+            # one notch tip to the other (docs/fracture.md "Measures")
+            separation=(near(d.left_tip), near(d.right_tip)),
         )
     return setup
 

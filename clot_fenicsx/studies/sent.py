@@ -11,7 +11,10 @@ on the specimen (N, times 6.5 mm); the displacement is the load-pin travel u_y.
 
 * ``sent-fibrin``: n^fib = 0.643, 0.35, 0.15 (presets high, middle, low) at 10 mm/min =
   1/6 mm/s, up to u_y = 24 mm; fields of the low-fibrin specimen at u_y = 3.33, 10, 15, 20,
-  24 mm (damage, pore pressure, fluid fraction, fluid velocity: Figs. 15-18).
+  24 mm (damage, pore pressure, fluid fraction, fluid velocity: Figs. 15-18). The low-fibrin
+  specimen, whose crack Fig. 15 follows, is loaded to complete separation (damage-increment
+  limit 0.1 per step, twelve cut-backs; docs/fracture.md); the other two stop 2 % after
+  their maximum force (``stop_drop``).
 * ``sent-rates``: middle fibrin at 1/3, 1/6, 1/20, 1/40, 1/80, 1/200 mm/s; maximum force and
   critical displacement u_c (displacement at the maximum force) against the rate (Fig. 19);
   pore pressure, fluid fraction and velocity at u_c (Figs. 20-22). Each rate stops once the
@@ -29,6 +32,7 @@ l = 0.8 mm competes with the pin-bearing zones; only the trends between cases ar
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -59,6 +63,11 @@ QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1
          "rates_u_end": 35.0, "rates_stop_drop": 0.02, "max_cutbacks": 4,
          "petsc": {"snes_max_it": 15}, "rates": (0, 3, 5)}
 FULL["rates"] = tuple(range(len(RATES)))
+#: the sent-fibrin case run to complete separation (Fig. 15 follows its crack), with the
+#: time-step control of the fracture runs (docs/fracture.md): at most this damage increment
+#: per step, and this many cut-backs per step
+SEPARATED_CASE = "low"
+SEPARATION_STEPPING = {"damage_increment": 0.1, "max_cutbacks": 12}
 
 
 def settings(quick: bool) -> dict:
@@ -205,9 +214,12 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
     results = {}
     for name, n_fib in FIBRIN:
         levels = cfg["levels"] if name == "low" else ()
-        results[name] = study.run(_case(f"fibrin_{name}", f"n_fib = {n_fib:g} ({name})", name,
-                                        RATE_10_MM_PER_MIN, cfg, cfg["u_end"], cfg["stop_drop"],
-                                        levels))
+        case = _case(f"fibrin_{name}", f"n_fib = {n_fib:g} ({name})", name, RATE_10_MM_PER_MIN,
+                     cfg, cfg["u_end"], cfg["stop_drop"], levels)
+        if name == SEPARATED_CASE:
+            case = dataclasses.replace(case, stop_drop=None, stop_at_separation=True,
+                                       **SEPARATION_STEPPING)
+        results[name] = study.run(case)
     order = [results[n] for n, _ in FIBRIN]  # high, middle, low
     fmax = [r.peak.force for r in order]
     uc = [r.peak.displacement for r in order]
@@ -228,6 +240,15 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
                 "u_c " + ", ".join(f"{u:.3g}" for u in uc) + " mm",
                 bool(uc[0] > uc[1] > uc[2]), note)
     low = results["low"]
+    _low_fibrin_claims(study, low)
+    if plots and study.rank0:
+        _fibrin_figures(study, order, low)
+    return study.write()
+
+
+def _low_fibrin_claims(study, low):
+    """Figs. 15-18 on the low-fibrin case: damage onset, where the crack starts and runs,
+    separation, fluid at the tip."""
     # the paper: no damage at 3.33 mm, damage at the tip and crack growth from 10 mm on
     if low.snapshots:
         s0 = low.snapshots[0]
@@ -255,6 +276,7 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
                 f"{where['d_grips']:.3g}", bool(where["d_notch"] >= where["d_grips"]),
                 "with the assumed grip geometry the pin-bearing zones damage first"
                 if where["d_notch"] < where["d_grips"] else "")
+    _separation_claim(study, low)
     series = list(low.snapshots) + [low.peak_snapshot or low.last_snapshot]
     tip_excess = [fluid_at_tip(low, s) for s in series]
     study.numbers["low_fluid_fraction_at_tip"] = tip_excess
@@ -270,9 +292,32 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
                                                   for s in low.snapshots]
     study.numbers["low_max_fluid_fraction"] = [float(s.cell_data["fluid_fraction"].max())
                                                for s in low.snapshots]
-    if plots and study.rank0:
-        _fibrin_figures(study, order, low)
-    return study.write()
+
+
+def _separation_claim(study, low):
+    """Figs. 15c-e on the low-fibrin case run to separation: where the crack started, how
+    far it ran, whether the specimen separated, and the grips' damage at the end."""
+    end = low.last_snapshot or low.peak_snapshot
+    where_end = damage_location(low, end) if end is not None else {}
+    study.numbers["low_damage_location_end"] = where_end
+    sm = low.summary()
+    crack = {k: sm.get(k) for k in ("separated", "initiation_site", "initiation_point",
+                                    "initiation_displacement", "crack_length_mm",
+                                    "crack_speed_mm_s", "transport_length_mm",
+                                    "force_end_over_max")}
+    study.numbers["low_crack"] = crack
+    ligament = low.specimen.dimensions.width - low.specimen.dimensions.crack_length
+    study.claim("Figs. 15c-e", "the crack propagates from the notch tip across the ligament "
+                "until the specimen is separated",
+                f"{low.status} at u_y = {low.curve['u'][-1]:.3g} mm (force "
+                f"{100 * (crack['force_end_over_max'] or 0):.3f} % of its maximum); crack from "
+                f"the {crack['initiation_site']} (initiated at u_y = "
+                f"{crack['initiation_displacement'] or float('nan'):.3g} mm), "
+                f"{crack['crack_length_mm'] or 0:.3g} mm long (ligament {ligament:g} mm); "
+                f"largest damage at the grips {where_end.get('d_grips', float('nan')):.3g} "
+                f"against {where_end.get('d_notch', float('nan')):.3g} at the notch",
+                bool(crack["separated"] and crack["initiation_site"] == "notch"),
+                "" if crack["separated"] else f"stopped: {low.status}")
 
 
 def _fibrin_figures(study, order, low):
