@@ -157,7 +157,7 @@ def test_sent_low_fibrin_separates_from_the_notch(fibrin):
     (12, 0), crosses the 8 mm ligament to the free edge and the force falls below 5 % of its
     maximum, while the pin-bearing zones stay below 25 % of the notch's damage
     (docs/fracture.md, "Drainage of broken points"). Measured with dolfinx 0.5: separated at
-    u_y = 20.25 mm, peak 0.1028 N at 18.93 mm, crack 8.05 mm."""
+    u_y = 20.26 mm, peak 0.1029 N at 18.97 mm, crack 8.05 mm."""
     summary = fibrin[0]
     case = summary["cases"]["fibrin_low"]
     crack = summary["results"]["low_crack"]

@@ -61,7 +61,10 @@ QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1
          "cd": 0.64, "u_end": 35.0, "du": 0.25, "growth": 1.5, "stagger_tol": 1e-5,
          "du_max": 1.5, "stop_drop": 0.02, "every": 4, "levels": (3.33, 10.0),
          "rates_u_end": 35.0, "rates_stop_drop": 0.02, "max_cutbacks": 4,
-         "petsc": {"snes_max_it": 15}, "rates": (0, 3, 5)}
+         # 8 Newton iterations before a cut-back: on the low-fibrin run to separation the
+         # post-peak solves that need more rarely converge, and 15 cost a third more
+         # iterations in failed attempts (docs/performance.md, "The single-edge specimen")
+         "petsc": {"snes_max_it": 8}, "rates": (0, 3, 5)}
 FULL["rates"] = tuple(range(len(RATES)))
 #: the sent-fibrin case run to complete separation (Fig. 15 follows its crack), with the
 #: time-step control of the fracture runs (docs/fracture.md): at most this damage increment
