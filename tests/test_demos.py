@@ -166,6 +166,7 @@ def test_sent_low_fibrin_separates_from_the_notch(fibrin):
     assert case["status"] == "separated", case["failure"]
     assert crack["separated"] and case["crack_band_connected"]
     assert crack["force_end_over_max"] < 0.05
+    assert 0.095 < case["peak_force_N"] < 0.11  # measured 0.1029 N
     assert crack["initiation_site"] == "notch"
     x, y = crack["initiation_point"]
     assert math.hypot(x - 12.0, y) < 0.5

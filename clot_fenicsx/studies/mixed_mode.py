@@ -63,7 +63,7 @@ def _setup_for(ratio: float):
 
         d = specimen.dimensions
 
-        def near(tip):  # within one notch-tip diameter of a notch tip
+        def near(tip):  # within two notch-tip diameters (4 rho) of a notch tip
             def inside(p):
                 return np.hypot(p[:, 0] - tip[0], p[:, 1] - tip[1]) <= 4.0 * d.notch_tip_radius
             return inside

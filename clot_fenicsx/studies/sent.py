@@ -309,7 +309,7 @@ def _separation_claim(study, low):
                                     "crack_speed_mm_s", "transport_length_mm",
                                     "force_end_over_max")}
     study.numbers["low_crack"] = crack
-    ligament = low.specimen.dimensions.width - low.specimen.dimensions.crack_length
+    ligament = low.specimen.dimensions.ligament
     study.claim("Figs. 15c-e", "the crack propagates from the notch tip across the ligament "
                 "until the specimen is separated",
                 f"{low.status} at u_y = {low.curve['u'][-1]:.3g} mm (force "
