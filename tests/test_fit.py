@@ -44,6 +44,7 @@ def synthetic():
     return _fit_input(curves, names, factors)
 
 
+@pytest.mark.skip_in_parallel  # the 1-vs-2-rank check is the one-parameter fit below
 def test_fit_recovers_the_parameters_of_synthetic_curves(synthetic, comm):
     result = fit(synthetic, comm)
     truth = preset("middle")
@@ -57,12 +58,19 @@ def test_fit_recovers_the_parameters_of_synthetic_curves(synthetic, comm):
     for name, rel in result.rms_relative.items():
         assert 0.002 < rel < 0.02, (name, rel)
     assert not [w for w in result.warnings if "correlate" in w or "bound" in w]
-    if comm.size > 1:  # the same fit serially on each rank: the same numbers
-        serial = fit(synthetic, MPI.COMM_SELF)
-        for n in result.names:
-            assert serial.values[n] == pytest.approx(result.values[n], rel=1e-10)
-        assert serial.evaluations == result.evaluations
-        np.testing.assert_allclose(serial.stats.std_error, result.stats.std_error, rtol=1e-8)
+
+
+@pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="compares a distributed fit with a serial one")
+def test_the_same_fit_on_one_and_two_ranks(synthetic, comm):
+    # one parameter from 20 % away: the distributed fit and the same fit serially on each
+    # rank give the same numbers (the four-parameter fit above is serial only, for time)
+    one = _fit_input(synthetic.curves, ["mu_fib"], [0.8])
+    result = fit(one, comm)
+    serial = fit(one, MPI.COMM_SELF)
+    assert result.values["mu_fib"] == pytest.approx(preset("middle").mu_fib, rel=0.03)
+    assert serial.values["mu_fib"] == pytest.approx(result.values["mu_fib"], rel=1e-10)
+    assert serial.evaluations == result.evaluations
+    np.testing.assert_allclose(serial.stats.std_error, result.stats.std_error, rtol=1e-8)
 
 
 def test_a_parameter_held_at_its_bound_is_reported(synthetic, comm):

@@ -33,6 +33,15 @@ from .common import Case, CaseSetup, Study, length_scale, model_parameters, plot
 
 SHEAR_RATE = 1.0 / 6.0  # mm/s (Sec. 4.4)
 RATIOS = (0.5, 0.75, 1.0)
+#: the softening control of this specimen (docs/fracture.md, "The double-edge specimen"):
+#: points start to break at f = 2 f_res = 0.06 (d >= 0.94 d_cri) instead of 0.006, into a
+#: residual solid of r_res f_res = 0.003 of the intact moduli (the package's default f_res
+#: with r_res = 1). With the default f_res = 0.003 the Newton solve stalls at the notch
+#: roots at 87 % of the peak, in points at d = 0.95-0.996 d_cri whose stretched chains are
+#: degraded but not yet handed over; with 0.03 and 0.1 the quick case separates, the peak
+#: 0.23 % higher and u_c 0.07 % earlier.
+F_RES = 0.03
+RESIDUAL_RATIO = 0.1
 
 FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 12.0, "du": 0.1,
         "du_max": 0.25, "stop_drop": 0.5, "every": 10, "max_cutbacks": 6, "petsc": None}
@@ -87,7 +96,10 @@ def _case(name, label, ratio, cfg, evolving=True, levels=(), initial=False):
     params = preset("low").replace(evolving_regularization=evolving)
     if cfg["cd"] is not None:
         params = params.replace(cd0_over_beta=cfg["cd"])
-    params = model_parameters(params, cfg.get("softening_control", True), SHEAR_RATE)
+    softening_control = cfg.get("softening_control", True)
+    params = model_parameters(params, softening_control, SHEAR_RATE)
+    if softening_control:
+        params = params.replace(f_res=F_RES, residual_ratio=RESIDUAL_RATIO)
     return Case(name=name, label=label, specimen=_specimen(cfg), params=params,
                 setup=_setup_for(ratio), rate=SHEAR_RATE, u_end=cfg["u_end"], du=cfg["du"],
                 du_max=cfg["du_max"], stop_drop=cfg["stop_drop"], snapshots=tuple(levels),

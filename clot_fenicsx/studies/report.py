@@ -28,8 +28,9 @@ def markdown_report(study, summary: dict) -> str:
                   f"force maximum: `{study.softening_control}` "
                   "(`clot_fenicsx.parameters.SOFTENING_CONTROL`, see "
                   "docs/parameters.md), with tau_d scaled to 0.05 mm of load-point travel "
-                  "(tau_d = 0.1 s x 0.5 mm/s / rate; the value of every case is in "
-                  "summary.json); `--paper-law` runs the paper's rate-independent law "
+                  "(tau_d = 0.1 s x 0.5 mm/s / rate) and, for the cracked specimens, f_res and "
+                  "residual_ratio of the specimen (docs/fracture.md; the values of every "
+                  "case are in summary.json); `--paper-law` runs the paper's rate-independent law "
                   "instead.", ""]
     else:
         lines += ["Damage law: the paper's rate-independent law (no numerical "
