@@ -62,8 +62,9 @@ QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1
          "du_max": 1.5, "stop_drop": 0.02, "every": 4, "levels": (3.33, 10.0),
          "rates_u_end": 35.0, "rates_stop_drop": 0.02, "max_cutbacks": 4,
          # 8 Newton iterations before a cut-back: on the low-fibrin run to separation the
-         # post-peak solves that need more rarely converge, and 15 cost a third more
-         # iterations in failed attempts (docs/performance.md, "The single-edge specimen")
+         # post-peak solves that need more rarely converge, and with 15 the failed
+         # attempts cost 47 % more Newton iterations (1288 against 873; docs/performance.md,
+         # "The single-edge specimen")
          "petsc": {"snes_max_it": 8}, "rates": (0, 3, 5)}
 FULL["rates"] = tuple(range(len(RATES)))
 #: the sent-fibrin case run to complete separation (Fig. 15 follows its crack), with the
