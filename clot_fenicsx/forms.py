@@ -75,12 +75,15 @@ class CoupledForms:
         F2 = in_plane(F, gdim)
         F2inv = ufl.inv(F2)
         Cinv = F2inv * F2inv.T
-        self.F, self.J = F, J
+        self.F, self.J, self.F_n = F, J, F_n
 
         cur = state.current if state is not None else {}
         com = state.committed if state is not None else {}
         # the time step is explicit: rate-dependent local laws (viscous damage, tau_d > 0)
-        s = model.material_state(F, Yb, cur, com, dt=self.dt, implicit_damage=implicit_damage)
+        # the compression switches at the committed F_n: piecewise constants that would
+        # otherwise jump inside the Newton solve where a point crosses Lambda_0 = 1
+        s = model.material_state(F, Yb, cur, com, dt=self.dt, implicit_damage=implicit_damage,
+                                 F_switch=F_n)
         self.material = s
         P_E = in_plane(model.effective_first_piola(s), gdim)
         P = P_E - p * J * F2inv.T

@@ -70,7 +70,7 @@ class CoupledProblem:
                                       options=petsc_options, linear_solver=linear_solver)
         # the local update of the internal variables (None: the model has none)
         self.return_map = model.make_return_map(self.state, self.forms.F, self.forms.Ybar,
-                                                self.forms.dt)
+                                                self.forms.dt, F_switch=self.forms.F_n)
         # reaction: (group, component); default: the first moving displacement condition
         if reaction is None:
             moving = self.dirichlet.loading

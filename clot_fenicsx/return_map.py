@@ -149,7 +149,7 @@ class ClotReturnMap:
     the parameter set; ``dt`` is the time step of the forms, the same one the model's
     ``material_state`` was given."""
 
-    def __init__(self, model, state, F, Ybar, dt, tol=1e-11, max_iterations=30):
+    def __init__(self, model, state, F, Ybar, dt, tol=1e-11, max_iterations=30, F_switch=None):
         self.model = model
         self.state = state
         self.dt = dt  # a dolfinx Constant (or anything with .value)
@@ -165,7 +165,9 @@ class ClotReturnMap:
 
         I1 = ufl.tr(F.T * F)
         J = ufl.det(F)
-        H_TCA, H_TC, H_unf = model.switches(I1, J, F)
+        # the compression switches at F_switch (the committed F_n of the forms), as in the forms
+        Fs = F if F_switch is None else F_switch
+        H_TCA, H_TC, H_unf = model.switches(ufl.tr(Fs.T * Fs), ufl.det(Fs), Fs)
         Lam0_sq = model.fibrin.rigid_stretch_sq(I1, J)
         J_cp_e = model.elastic_compaction_point(com["Cv_inv"])
         d_new = model.damage_from_driving_force(Ybar, com["d"], dt=dt)
@@ -188,7 +190,8 @@ class ClotReturnMap:
         self._eps_correction = None  # eps - eps_tr of the last update: the next initial guess
 
         # monomer stretch: W as a function of lambda_fm at the updated Be
-        s = MaterialState(F=F, Cv_inv=cur["Cv_inv"], lam_fm=self._lam, d=cur["d"], J_cp_e=J_cp_e)
+        s = MaterialState(F=F, Cv_inv=cur["Cv_inv"], lam_fm=self._lam, d=cur["d"], J_cp_e=J_cp_e,
+                          F_switch=F_switch)
         lv = ufl.variable(self._lam)
         W = model.energy(s, lam_fm=lv)
         gl = ufl.diff(W, lv)

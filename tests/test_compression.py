@@ -192,6 +192,66 @@ def test_tension_unchanged_by_reading(point, case):
             assert np.array_equal(r[key], ref[key]), (reading, key)
 
 
+# ------------------------------------------------------------------ the lagged switches (FE)
+def test_switches_are_taken_at_F_switch():
+    """In the finite-element forms the switches are evaluated at the committed deformation
+    (``F_switch``), not at the iterate: a compressed iterate F (I1 < 3) with an unstretched
+    committed state F_switch = I gets the tension switches (H_TC = H = 1); without F_switch
+    it gets the compression ones (H_TC = hbar_TC = 0, H = 0)."""
+    import ufl
+
+    from clot_fenicsx.constitutive import ClotModel, MaterialState
+    from clot_fenicsx.constitutive.evaluate import evaluate_scalar
+
+    model = ClotModel(preset("middle").replace(switch_stretch="as_formed"))
+    F = ufl.as_matrix([[0.8, 0.0, 0.0], [0.0, 0.8, 0.0], [0.0, 0.0, 1.0]])
+    eye = ufl.Identity(3)
+
+    def values(F_switch):
+        s = MaterialState(F, eye, 1.0, 0.0, 0.5, F_switch=F_switch)
+        return [evaluate_scalar(h) for h in model.switches_of(s)]
+
+    assert values(None) == [1.0, 0.0, 0.0]
+    assert values(eye) == [1.0, 1.0, 1.0]
+
+
+def _compress_block(reading):
+    """A drained 1 x 1 mm block (2 x 2 cells, middle clot) compressed biaxially in plane
+    strain to J = 0.56 at 0.001 mm/s (right and top faces move in and drain)."""
+    from helpers import global_max, tagged_rectangle
+    from mpi4py import MPI
+
+    from clot_fenicsx.boundary import Displacement, Drained
+    from clot_fenicsx.constitutive import ClotModel
+    from clot_fenicsx.simulation import CoupledProblem, Simulation, TimeStepping
+
+    world = MPI.COMM_WORLD
+    msh, tags, groups = tagged_rectangle(world, 1.0, 1.0, 2, 2)
+    conditions = [Displacement("left", 0), Displacement("bottom", 1),
+                  Displacement("right", 0, rate=-0.001), Displacement("top", 1, rate=-0.001),
+                  Drained("right"), Drained("top")]
+    p = preset("middle").replace(switch_stretch=reading)
+    pb = CoupledProblem(msh, tags, groups, ClotModel(p), conditions, prefix="blk_")
+    records = Simulation(pb, TimeStepping(t_end=250.0, dt=25.0)).run()
+    J = pb.layout.evaluator(pb.forms.J)()
+    return (len(records), global_max(world, np.abs(J - 0.5625)),
+            global_max(world, pb.state.get("d")), global_max(world, pb.state.get("lam_fm")))
+
+
+def test_volumetric_compression_of_a_block():
+    """The finite-element counterpart of the material-point statement: with 'as_formed' a
+    drained block compressed to J = 0.56 takes every step without a cut-back, its fibrin
+    neither damages nor unfolds (lambda_fm moves only in the first step, whose switches
+    are those of the unstretched committed state: < 1e-5), while with 'dry' the same
+    compression damages it (d > 0.3) and unfolds monomers (lambda_fm - 1 > 5e-4)."""
+    steps, dJ, d, lam = _compress_block("as_formed")
+    assert steps == 10 and dJ < 2e-3
+    assert d == 0.0 and 1.0 <= lam < 1.0 + 1e-5
+    steps, dJ, d, lam = _compress_block("dry")
+    assert steps == 10 and dJ < 2e-3
+    assert d > 0.3 and lam > 1.0 + 5e-4
+
+
 # ------------------------------------------------------------------ current swelling, J_v
 def test_current_swelling_neq_branch_stress_free_at_Be_identity():
     """The cause of J_v < n_0S: with swelling = 'current' the non-equilibrium branch must be

@@ -99,7 +99,7 @@ class ClotModel:
         self._initial_moduli = None  # see initial_moduli
 
     def material_state(self, F, Ybar, current: dict, committed: dict, *, dt,
-                       implicit_damage: bool = True) -> MaterialState:
+                       implicit_damage: bool = True, F_switch=None) -> MaterialState:
         """The state used in the finite-element forms of a time step: Cv^{-1} and lambda_fm
         at their current iterate (held fixed during a nonlinear solve), J_cp^e lagged, and
         d either as a function of the unknown Ybar (``implicit_damage``: damage is part of
@@ -107,14 +107,16 @@ class ClotModel:
         solves, like Cv^{-1} and lambda_fm). ``dt`` (time step, e.g. a ``fem.Constant``)
         is used by the viscous damage (``tau_d`` > 0); the return map gets
         the same ``dt`` from ``make_return_map``. The broken-point switch uses the committed
-        damage, so it does not change during a solve."""
+        damage, so it does not change during a solve; the compression switches H_TCA, H_TC,
+        H are evaluated at ``F_switch`` (the forms pass the committed F_n, for the same
+        reason; None: at F, as the material-point driver does)."""
         if implicit_damage:
             d = self.damage_from_driving_force(Ybar, committed["d"], dt=dt)
         else:
             d = current["d"]
         return MaterialState(F, current["Cv_inv"], current["lam_fm"], d,
                              self.elastic_compaction_point(committed["Cv_inv"]),
-                             d_switch=committed["d"])
+                             d_switch=committed["d"], F_switch=F_switch)
 
     def elastic_compaction_point(self, Cv_inv):
         """J_cp^e = n_0S / J_v = n_0S sqrt(det Cv^{-1}) of the viscous state ``Cv_inv`` (the
@@ -143,6 +145,12 @@ class ClotModel:
             C = F.T * F
             I2 = 0.5 * (I1 * I1 - ufl.inner(C, C))
         return self.fibrin.switches(I1, J, I2, ufl_backend())
+
+    def switches_of(self, s: MaterialState):
+        """(H_TCA, H_TC, H) of the material point ``s``: at ``s.F_switch`` if it is set (the
+        committed deformation in the finite-element forms), else at ``s.F``."""
+        F = s.F if s.F_switch is None else s.F_switch
+        return self.switches(ufl.tr(F.T * F), ufl.det(F), F)
 
     # ---- compaction barriers (degrade_compaction = False keeps them intact) -------------
     @staticmethod
@@ -277,8 +285,7 @@ class ClotModel:
         """``breaking_weight`` at the material point ``s`` (UFL)."""
         if not self.damage.has_residual:
             return 0.0
-        I1, J, _, _, _ = self.invariants(s)
-        _, H_TC, _ = self.switches(I1, J, s.F)
+        _, H_TC, _ = self.switches_of(s)
         return self.breaking_weight(s.d, H_TC)
 
     def energy(self, s: MaterialState, I1=None, J=None, I1e=None, Je=None, d=None, lam_fm=None):
@@ -291,7 +298,7 @@ class ClotModel:
         Je = Je_ if Je is None else Je
         d = s.d if d is None else d
         lam_fm = s.lam_fm if lam_fm is None else lam_fm
-        H_TCA, H_TC, _ = self.switches(I1_, J_, s.F)
+        H_TCA, H_TC, _ = self.switches_of(s)
         ds = s.d if s.d_switch is None else s.d_switch
         W = self.fibrin_energy(I1, J, I1e, Je, lam_fm, d, s.J_cp_e, H_TCA, H_TC, ds) + (
             self.cell_energy(I1, J, d, H_TC, ds)
@@ -324,7 +331,7 @@ class ClotModel:
         """Non-equilibrium Kirchhoff stress tau = 2 Be dW/dBe = 2 W_I1e Be + Je W_Je I."""
         I1, J, I1e, Je, Be = self.invariants(s)
         I1ev, Jev = ufl.variable(I1e), ufl.variable(Je)
-        H_TCA, H_TC, _ = self.switches(I1, J, s.F)
+        H_TCA, H_TC, _ = self.switches_of(s)
         W = self.nonequilibrium_energy(I1ev, Jev, J, s.lam_fm, s.d, s.J_cp_e, H_TCA, H_TC,
                                        s.d_switch)
         return 2.0 * ufl.diff(W, I1ev) * Be + Je * ufl.diff(W, Jev) * ufl.Identity(3)
@@ -335,7 +342,7 @@ class ClotModel:
         All 0 at broken points (the residual solid does not depend on d)."""
         I1, J, I1e, Je, _ = self.invariants(s)
         dv = ufl.variable(s.d)
-        H_TCA, H_TC, _ = self.switches(I1, J, s.F)
+        H_TCA, H_TC, _ = self.switches_of(s)
         ds = s.d if s.d_switch is None else s.d_switch
         W_fib = self.fibrin_energy(I1, J, I1e, Je, s.lam_fm, dv, s.J_cp_e, H_TCA, H_TC, ds,
                                    driving=True)
@@ -487,8 +494,8 @@ class ClotModel:
         """The parameter set as a flat dict (``ClotParameters.to_dict``)."""
         return self.params.to_dict()
 
-    def make_return_map(self, state, F, Ybar, dt):
+    def make_return_map(self, state, F, Ybar, dt, F_switch=None):
         """The local update of (d, Cv^{-1}, lambda_fm) (``clot_fenicsx.return_map``)."""
         from ..return_map import ClotReturnMap
 
-        return ClotReturnMap(self, state, F, Ybar, dt)
+        return ClotReturnMap(self, state, F, Ybar, dt, F_switch=F_switch)

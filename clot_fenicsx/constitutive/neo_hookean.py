@@ -36,7 +36,8 @@ class NeoHookeanSolid:
     def constrained_modulus(self) -> float:
         return self.lmbda + 2.0 * self.mu
 
-    def material_state(self, F, Ybar, current, committed, *, dt, implicit_damage=True):
+    def material_state(self, F, Ybar, current, committed, *, dt, implicit_damage=True,
+                       F_switch=None):
         return MaterialState(F, None, None, None, None)
 
     def energy_of_F(self, F):
@@ -99,6 +100,6 @@ class NeoHookeanSolid:
     def parameter_dict(self) -> dict:
         return {"model": "neo-Hookean", **dataclasses.asdict(self)}
 
-    def make_return_map(self, state, F, Ybar, dt):
+    def make_return_map(self, state, F, Ybar, dt, F_switch=None):
         """None: no internal variables."""
         return None

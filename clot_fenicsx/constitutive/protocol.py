@@ -62,6 +62,7 @@ class MaterialState:
     d: object  # damage
     J_cp_e: object  # elastic compaction point n_0S / J_v (lagged: start of step)
     d_switch: object = None  # damage deciding the broken-point switch (None: d)
+    F_switch: object = None  # deformation gradient deciding the compression switches (None: F)
 
 
 @runtime_checkable
@@ -90,12 +91,15 @@ class MaterialModel(Protocol):
     n_0S: float
 
     def material_state(self, F, Ybar, current: dict, committed: dict, *, dt,
-                       implicit_damage: bool = True) -> MaterialState:
+                       implicit_damage: bool = True, F_switch=None) -> MaterialState:
         """The material point of the forms of a time step: F (3x3 UFL), the nonlocal driving
         force ``Ybar``, the current and committed internal variables (name -> quadrature
         function), the time step ``dt`` (UFL, e.g. a ``fem.Constant``: rate-dependent local
         laws need it; nothing remembers it) and whether damage is a function of the unknown
-        Ybar inside the Newton solve (``implicit_damage``) or its current iterate."""
+        Ybar inside the Newton solve (``implicit_damage``) or its current iterate;
+        ``F_switch``: the deformation gradient at which piecewise-constant switches of the
+        model are evaluated (the committed one in the finite-element forms, so that they
+        do not jump inside a Newton solve; None: ``F``)."""
         ...
 
     def effective_first_piola(self, s: MaterialState):
@@ -159,8 +163,9 @@ class MaterialModel(Protocol):
         and checkpoint fingerprints)."""
         ...
 
-    def make_return_map(self, state, F, Ybar, dt) -> ReturnMap | None:
+    def make_return_map(self, state, F, Ybar, dt, F_switch=None) -> ReturnMap | None:
         """The local update of the internal variables ``state`` (an ``InternalState``) for
         the deformation gradient F, the nonlocal driving force Ybar and the time step dt
-        (UFL/``fem.Constant``) of the forms; None for a model without internal variables."""
+        (UFL/``fem.Constant``) of the forms, with the switches at ``F_switch`` as in
+        ``material_state``; None for a model without internal variables."""
         ...
