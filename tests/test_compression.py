@@ -123,7 +123,7 @@ def test_volumetric_compression_does_not_damage_fibrin(point, case, lam_end, rea
     (J_cp = 0.526) the fibrin neither damages nor drives damage (Y^fib = 0), lambda_fm stays 1,
     the blood cells still drive damage (Y^m > 0, below their threshold here). With
     hbar_TC = 1 the same history damages (the switch acts; less with 'principal', whose
-    buckled fibrin below Lambda_cri stores R_TC times the energy); with the former reading
+    buckled fibrin below Lambda_cri stores R_TC times the energy); with the default reading
     'dry' it damages as well (d > 0.3)."""
     p = preset("middle").replace(switch_stretch=reading)
     r = compress(point, p, case, lam_end)
@@ -307,7 +307,8 @@ def test_current_swelling_volumetric_compression_to_compaction(point, load):
 @pytest.mark.skip_in_parallel
 def test_cli_confined_compression(tmp_path):
     """``clot-fenicsx material-point --case confined --stretch-max 0.6``: a compression ramp
-    from the command line; the CSV shows no damage and lambda_fm = 1 (default reading), and
+    from the command line; the CSV shows no damage and lambda_fm = 1 with
+    ``--set switch_stretch=as_formed`` (the faithful reading), and
     with ``--set switch_stretch=dry`` damage."""
     from clot_fenicsx.cli import main
 

@@ -391,7 +391,7 @@ def test_permeability_ufl(each_preset):
 
 # ------------------------------------------------------------------ switches
 def test_fibres_never_compressed_in_dry_reading():
-    """With Lambda_0 = lambda_sw sqrt(I1/3) (switch_stretch = 'dry', the former default) and
+    """With Lambda_0 = lambda_sw sqrt(I1/3) (switch_stretch = 'dry', the default) and
     lambda_sw at n_0S, Lambda_0^2 = n_0S^(-2/3) I1/3 >= (J/n_0S)^(2/3) > 1 for every
     admissible J > J_cp = n_0S (I1/3 >= J^(2/3)): H = H_TC = H_TCA = 1 always, so R_TC,
     Lambda_cri and hbar_TC have no effect (docs/model.md readings 4, 5, 9, 17); they act only

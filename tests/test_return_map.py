@@ -62,7 +62,7 @@ def test_plane_strain_compression_is_rotated_tension(point):
 def test_monomer_stretch_frozen_when_fibres_compressed(point):
     """The switches at Lambda_0 = lambda_sw lambda_md < 1 (switch_stretch = 'dry', docs/model.md
     readings 4, 9): reachable only with swelling = 'current' (with lambda_sw at n_0S, J > J_cp
-    implies Lambda_0 > 1; the default reading 'as_formed' is tested in test_compression). In
+    implies Lambda_0 > 1; the faithful reading 'as_formed' is tested in test_compression). In
     plane-strain biaxial compression F = diag(s, s, 1), once Lambda_0 < 1: lambda_fm stays at
     its last value although dW/dlambda_fm != 0 (H = 0), and the fibrin no longer drives damage
     (Y^fib = 0, H_TC = hbar_TC = 0)."""
