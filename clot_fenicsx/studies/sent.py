@@ -67,10 +67,14 @@ QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1
          # "The single-edge specimen")
          "petsc": {"snes_max_it": 8}, "rates": (0, 3, 5)}
 FULL["rates"] = tuple(range(len(RATES)))
-#: the sent-fibrin case run to complete separation (Fig. 15 follows its crack), with the
-#: time-step control of the fracture runs (docs/fracture.md): at most this damage increment
-#: per step, and this many cut-backs per step
+#: the sent-fibrin case run to complete separation by the quick demo (Fig. 15 follows its
+#: crack); the paper-resolution demo runs all three fibrin contents to separation (the quick
+#: high and middle cases separate too, docs/fracture.md, but cost 6 min more than CI allows)
 SEPARATED_CASE = "low"
+QUICK["separated"] = (SEPARATED_CASE,)
+FULL["separated"] = tuple(name for name, _ in FIBRIN)
+#: the time-step control of the runs to separation (docs/fracture.md): at most this damage
+#: increment per step, and this many cut-backs per step
 SEPARATION_STEPPING = {"damage_increment": 0.1, "max_cutbacks": 12}
 
 
@@ -220,7 +224,7 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
         levels = cfg["levels"] if name == "low" else ()
         case = _case(f"fibrin_{name}", f"n_fib = {n_fib:g} ({name})", name, RATE_10_MM_PER_MIN,
                      cfg, cfg["u_end"], cfg["stop_drop"], levels)
-        if name == SEPARATED_CASE:
+        if name in cfg["separated"]:
             case = dataclasses.replace(case, stop_drop=None, stop_at_separation=True,
                                        **SEPARATION_STEPPING)
         results[name] = study.run(case)
@@ -243,6 +247,8 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
     study.claim("Fig. 14", "... and a larger critical stretch",
                 "u_c " + ", ".join(f"{u:.3g}" for u in uc) + " mm",
                 bool(uc[0] > uc[1] > uc[2]), note)
+    if len(cfg["separated"]) > 1:
+        _all_separate_claim(study, [results[n] for n in cfg["separated"]])
     low = results["low"]
     _low_fibrin_claims(study, low)
     if plots and study.rank0:
@@ -322,6 +328,18 @@ def _separation_claim(study, low):
                 f"against {where_end.get('d_notch', float('nan')):.3g} at the notch",
                 bool(crack["separated"] and crack["initiation_site"] == "notch"),
                 "" if crack["separated"] else f"stopped: {low.status}")
+
+
+def _all_separate_claim(study, runs):
+    """Fig. 14 compares with fracture tests, which end with the specimen in two: every case
+    run to separation must separate with its crack from the notch."""
+    rows = [(r, r.summary()) for r in runs]
+    study.claim("Fig. 14", "fracture tests of single-edge crack specimens of the three "
+                "compositions (the specimens fail completely)",
+                "; ".join(f"{r.name}: {r.status} at u_y = {r.curve['u'][-1]:.4g} mm, crack "
+                          f"from the {sm.get('initiation_site')}" for r, sm in rows),
+                all(bool(sm.get("separated")) and sm.get("initiation_site") == "notch"
+                    for _, sm in rows))
 
 
 def _fibrin_figures(study, order, low):
