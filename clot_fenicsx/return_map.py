@@ -172,7 +172,7 @@ class ClotReturnMap:
         J_cp_e = model.elastic_compaction_point(com["Cv_inv"])
         d_new = model.damage_from_driving_force(Ybar, com["d"], dt=dt)
         Be_tr = F * com["Cv_inv"] * F.T
-        self._pre = lay.evaluator(_vec(ufl.inv(F), Be_tr, d_new, H_unf, Lam0_sq))
+        self._pre = lay.evaluator(_vec(ufl.inv(F), Be_tr, d_new, H_unf, Lam0_sq, J_cp_e))
 
         # viscous corrector: W_neq depends on the principal elastic log strains eps only
         # through I1e = sum exp(2 eps_i) and Je = exp(sum eps_i); its first and second
@@ -244,6 +244,17 @@ class ClotReturnMap:
                         a = a + 1.0 + 2.0 * c * b2[i] * W_a
                     A[i, j] = a
             step = _solve_symmetric3(A, r)
+            # keep Je above the elastic compaction point J_cp^e: the barrier xi^e is infinite
+            # there, and beyond it W_neq is undefined while its derivatives stay finite, so an
+            # undamped step can converge to a spurious root with Je < J_cp^e (seen after a
+            # cut-back, starting from the correction of the failed attempt). Halve the step
+            # at the points it would carry past halfway to the barrier.
+            gap = (eps[0] + eps[1] + eps[2]) - self._log_Jcp
+            for _ in range(60):
+                over = (step[0] + step[1] + step[2]) > 0.5 * gap
+                if not np.any(over):
+                    break
+                step = np.where(over, 0.5 * step, step)
             eps = eps - step
             # quadratic convergence: the next residual would be ~ |step|^2 < tol
             if self._global_max(np.abs(step)) < self._quadratic_exit:
@@ -259,9 +270,9 @@ class ClotReturnMap:
 
         pre = np.ascontiguousarray(self._pre().T)  # component-major
         Finv, Be_tr = pre[0:9], pre[9:18]
-        d_new, H_unf, Lam0_sq = pre[18], pre[19], pre[20]
+        d_new, H_unf, Lam0_sq, J_cp_e = pre[18], pre[19], pre[20], pre[21]
         st.set("d", d_new)
-        Cv_inv, it_be = self._viscous_update(Finv, Be_tr, dt)
+        Cv_inv, it_be = self._viscous_update(Finv, Be_tr, dt, np.log(J_cp_e))
         st.set("Cv_inv", Cv_inv)
         lam, it_l = self._monomer_update(old["lam_fm"], H_unf > 0.5, Lam0_sq, dt)
         st.set("lam_fm", lam)
@@ -272,14 +283,24 @@ class ClotReturnMap:
         self.stats = ReturnMapStats(it_be, it_l, change)
         return self.stats
 
-    def _viscous_update(self, Finv, Be_tr, dt):
+    def _viscous_update(self, Finv, Be_tr, dt, log_Jcp):
         """The viscous corrector (exponential map) from the elastic trial ``Be_tr``: the new
-        Cv^{-1} (rejected if beyond the compaction point) and the iterations it took."""
+        Cv^{-1} (rejected if beyond the compaction point) and the iterations it took.
+        ``log_Jcp``: ln J_cp^e per point (the lagged elastic compaction point), which the
+        elastic volume ratio Je must stay above."""
         b_tr, Q = _symmetric_eigen(Be_tr, _is_plane(Finv, Be_tr))
         bad = np.any(b_tr <= 0.0) or not np.all(np.isfinite(b_tr))
         if self._global_max(np.array([1.0 if bad else 0.0])) > 0.0:
             raise ReturnMapError("elastic trial tensor Be_tr is not positive definite")
         eps_tr = 0.5 * np.log(b_tr)
+        gap_tr = eps_tr.sum(axis=0) - log_Jcp  # ln(Je_tr / J_cp^e) = ln(J / n_0S)
+        if self._global_max(np.array([1.0 if np.any(gap_tr <= 0.0) else 0.0])) > 0.0:
+            ratio = float(np.exp(np.min(gap_tr, initial=np.inf)))
+            raise ReturnMapError(
+                f"elastic trial volume ratio Je at or below the elastic compaction point "
+                f"J_cp^e (min Je/J_cp^e here = {ratio:.6g}): the deformation has "
+                f"J <= J_cp = n_0S")
+        self._log_Jcp = log_Jcp
         c = dt / _number(self.model.fibrin.phi)
         # initial guess: the viscous correction of the last update (the previous staggered
         # pass or step), which is much closer than the elastic predictor; if Newton fails
@@ -287,7 +308,11 @@ class ClotReturnMap:
         guesses = [eps_tr]
         corr = self._eps_correction
         if corr is not None and corr.shape == eps_tr.shape and np.all(np.isfinite(corr)):
-            guesses.insert(0, eps_tr + corr)
+            guess = eps_tr + corr
+            # beyond the compaction point the barrier's derivatives are finite but
+            # meaningless (its logarithm is not): start such points from the trial
+            infeasible = guess.sum(axis=0) <= log_Jcp
+            guesses.insert(0, np.where(infeasible, eps_tr, guess))
         for guess in guesses:
             eps, it_be = self._viscous_corrector(guess, eps_tr, c)
             if eps is not None:

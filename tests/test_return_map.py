@@ -164,3 +164,54 @@ def test_be_update_first_order_in_dt(point):
     for n in (4, 8):
         ratio = err[n] / err[2 * n]
         assert np.all((1.8 < ratio) & (ratio < 2.25)), (n, ratio)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 1.0])
+@pytest.mark.parametrize("stretch", [0.9, 0.8])
+def test_viscous_corrector_stays_above_the_compaction_point(stretch, dt):
+    """The viscous corrector's initial guess is the correction of the last update. Started
+    from a guess just beyond the elastic compaction point (Je = J_cp^e e^(-delta)), where
+    the barrier xi^e is undefined but its derivatives are finite, an undamped Newton
+    iteration converged to a spurious root with Je < J_cp^e (measured: Je/J_cp^e = 0.92 to
+    0.99994); such a state gave NaN in the nonlocal source after a cut-back of the
+    slow-rate SENT. The damped corrector must return the root of a fresh start (biaxial
+    drained compression F = diag(s, s, 1), middle clot, one update from rest)."""
+    from clot_fenicsx.material_point import MaterialPoint
+
+    p = preset("middle")
+    mp = MaterialPoint(p)
+    rm = mp.return_map
+    F = np.diag([stretch, stretch, 1.0])
+    J = stretch * stretch
+
+    def update(correction):
+        mp.reset()
+        mp.set_F(F)
+        mp.dt.value = dt
+        rm._eps_correction = correction
+        rm.update()
+        return mp.current("Cv_inv").reshape(3, 3).copy()
+
+    fresh = update(None)
+    assert J * np.sqrt(np.linalg.det(fresh)) / p.n_0S > 1.1
+    for delta in (1e-5, 1e-3, 1e-2):
+        shift = (np.log(p.n_0S) - np.log(J) - delta) / 3.0
+        Cv_inv = update(np.full((3, 1), shift))
+        assert J * np.sqrt(np.linalg.det(Cv_inv)) / p.n_0S > 1.1, delta
+        assert np.allclose(Cv_inv, fresh, rtol=0.0, atol=1e-9), delta
+
+
+def test_trial_beyond_the_compaction_point_is_rejected():
+    """A deformation with J <= J_cp = n_0S has its elastic trial at or beyond the elastic
+    compaction point: the update raises a ReturnMapError naming it (so the solver cuts the
+    step back) instead of returning NaN."""
+    from clot_fenicsx.material_point import MaterialPoint
+    from clot_fenicsx.return_map import ReturnMapError
+
+    p = preset("middle")
+    mp = MaterialPoint(p)
+    s = 0.99 * np.sqrt(p.n_0S)
+    mp.set_F(np.diag([s, s, 1.0]))
+    mp.dt.value = 1.0
+    with pytest.raises(ReturnMapError, match="elastic compaction point"):
+        mp.return_map.update()
