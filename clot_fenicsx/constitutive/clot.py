@@ -107,9 +107,8 @@ class ClotModel:
         solves, like Cv^{-1} and lambda_fm). ``dt`` (time step, e.g. a ``fem.Constant``)
         is used by the viscous damage (``tau_d`` > 0); the return map gets
         the same ``dt`` from ``make_return_map``. The broken-point switch uses the committed
-        damage, so it does not change during a solve; the compression switches H_TCA, H_TC,
-        H are evaluated at ``F_switch`` (the forms pass the committed F_n, for the same
-        reason; None: at F, as the material-point driver does)."""
+        damage and the compression switches ``F_switch`` (the forms: the committed F_n; None:
+        F), so that they do not change during a solve."""
         if implicit_damage:
             d = self.damage_from_driving_force(Ybar, committed["d"], dt=dt)
         else:
