@@ -37,8 +37,8 @@ RATIOS = (0.5, 0.75, 1.0)
 #: points start to break at f = 2 f_res = 0.06 (d >= 0.94 d_cri) instead of 0.006, into a
 #: residual solid of r_res f_res = 0.003 of the intact moduli (the package's default f_res
 #: with r_res = 1). With the default f_res = 0.003 the Newton solve stalls at the notch
-#: roots at 87 % of the peak, in almost broken points (d up to 0.996 d_cri, compressed, under
-#: pore suction) that are degraded but not yet handed over; with 0.03
+#: roots at 87 % of the peak, in almost broken points (d up to 0.996 d_cri, J < 1 but sheared
+#: past I1 = 3, under pore suction) that are degraded but not yet handed over; with 0.03
 #: and 0.1 the quick case separates at u_y/u_x = 0.5 and 1.0 (not yet at 0.75), the peak
 #: 0.23 % higher and u_c 0.07 % earlier.
 F_RES = 0.03
