@@ -20,7 +20,13 @@ J = det F, C^{-1} = F^{-1} F^{-T}:
   l^2 = c_d/beta_d = (c_d0/beta_d) t(d~).  We use the divergence form div(c_d grad Ybar):
   it is what the nonlocal energy (equ:free_energy_nonlocal) gives by variation when c_d
   varies in space, it keeps the operator symmetric, and it makes y . n = 0 the natural
-  boundary condition (see docs/model.md).
+  boundary condition (see docs/model.md). At broken points (the model's
+  ``breaking_weight_of`` w > 0, softening control) J and J C^{-1} are blended into the
+  reference configuration's 1 and I: (1 - w) J + w and (1 - w) J C^{-1} + w I. In a fully
+  opened crack the current metric of elements stretched to I1 ~ 1e3 violates the discrete
+  maximum principle (Ybar above its source) and couples a near-mechanism of the broken
+  elements into Ybar: the Jacobian becomes singular (docs/fracture.md, "The nonlocal
+  equation in broken elements").
 
 Damage d = max(d_n, d(Ybar)) is a UFL function of the unknown Ybar, so its effect on the
 stress is part of the Newton solve (with the viscous damage tau_d > 0 it is
@@ -108,13 +114,7 @@ class CoupledForms:
             R_p += self.dt * drainage * p * q * dx
         self.darcy_velocity = -k * (F2inv.T * ufl.grad(p))  # w_F (current config), mm/s
 
-        # nonlocal driving force: the model's source term, with its caps and feasibility
-        # guards (``guard``: a zero that UFL does not fold, see MaterialModel.nonlocal_source)
-        self._zero = fem.Constant(mesh, 0.0)
-        Y = model.nonlocal_source(s, self._zero)
-        l2 = model.regularization(s.d)
-        R_y = (Yb - Y) * z * J * dx + l2 * J * ufl.inner(Cinv * ufl.grad(Yb), ufl.grad(z)) * dx
-        self.Y_local = Y
+        R_y = self._nonlocal_residual(s, J, Cinv)
 
         self.residual = R_u + R_p + R_y
         # additional residual terms, e.g. rigid-pin contact (``contact.py``): each is an
@@ -123,6 +123,25 @@ class CoupledForms:
         for term in self.extra_terms:
             self.residual += term.residual(self)
         self.jacobian = ufl.derivative(self.residual, self.w, ufl.TrialFunction(self.W))
+
+    def _nonlocal_residual(self, s, J, Cinv):
+        """The Ybar equation. Its source is the model's ``nonlocal_source`` with its caps and
+        feasibility guards (``guard``: a zero that UFL does not fold, see
+        MaterialModel.nonlocal_source); its volume J and metric J C^{-1} of the current
+        configuration are blended into the reference one's (1, I) with the breaking weight
+        of broken points (module docstring)."""
+        model, Yb, z, dx = self.model, self.Ybar, self.z, self.dx
+        self._zero = fem.Constant(self.mesh, 0.0)
+        Y = model.nonlocal_source(s, self._zero)
+        self.Y_local = Y
+        l2 = model.regularization(s.d)
+        w_b = model.breaking_weight_of(s)
+        if isinstance(w_b, (int, float)) and w_b == 0.0:
+            J_y, G_y = J, J * Cinv
+        else:
+            J_y = (1.0 - w_b) * J + w_b
+            G_y = (1.0 - w_b) * J * Cinv + w_b * ufl.Identity(self.gdim)
+        return (Yb - Y) * z * J_y * dx + l2 * ufl.inner(G_y * ufl.grad(Yb), ufl.grad(z)) * dx
 
     def set_time(self, t: float, dt: float) -> None:
         self.t.value = t

@@ -270,3 +270,45 @@ def test_broken_points_drain_into_the_crack():
 def test_drainage_needs_broken_points():
     with pytest.raises(ValueError, match="tau_drain = 0.001 needs broken points.*f_res > 0"):
         preset("middle").with_overrides({"tau_drain": 1e-3})
+
+
+# --- the nonlocal equation of broken points (reference configuration) ----------------------------
+
+def _ybar_rows(d_value, stretch):
+    """The Ybar rows of the residual of a 1 x 1 mm block of the controlled clot with damage
+    d_value everywhere, a non-uniform Ybar = 1 + x^2 + y and the homogeneous deformation
+    x -> (stretch x, (1 + 0.3 (stretch - 1)) y)."""
+    from clot_fenicsx import compat
+
+    msh, tags, groups = tagged_rectangle(WORLD, 1.0, 1.0, 2, 2)
+    conditions = [Displacement("left", 0), Displacement("bottom", 1)]
+    pb = CoupledProblem(msh, tags, groups, ClotModel(CONTROLLED), conditions, prefix="ybrow_")
+    pb.state.set("d", np.full_like(pb.state.get("d"), d_value))
+    pb.state.commit()
+    ybar = SubField(pb.W.sub(2), pb.w)
+    ux, uy = SubField(pb.W.sub(0).sub(0), pb.w), SubField(pb.W.sub(0).sub(1), pb.w)
+    a = pb.w.x.array
+    a[ybar.owned] = 1.0 + ybar.x[:, 0] ** 2 + ybar.x[:, 1]
+    a[ux.owned] = (stretch - 1.0) * ux.x[:, 0]
+    a[uy.owned] = 0.3 * (stretch - 1.0) * uy.x[:, 1]
+    pb.w.x.scatter_forward()
+    x = compat.petsc_vector(pb.w)
+    b = x.duplicate()
+    pb.solver._residual(pb.solver.snes, x, b)
+    return b.array[ybar.owned].copy()
+
+
+def test_ybar_equation_of_broken_points_is_posed_in_the_reference_configuration():
+    """At broken points (f = f_res/4: breaking weight 1) the Ybar equation does not depend
+    on the deformation: its source is Y_sat and its volume and metric are the reference
+    configuration's (in an opened crack the current metric of elements stretched to I1 ~
+    1e3 made the Jacobian singular, docs/fracture.md "The nonlocal equation in broken
+    elements"). At intact points it is the paper's current-configuration equation: the
+    same stretch changes its rows by far more than round-off."""
+    broken = CONTROLLED.d_cri * (1.0 - 0.25 * CONTROLLED.f_res)
+    r1, r3 = _ybar_rows(broken, 1.0), _ybar_rows(broken, 3.0)
+    scale = WORLD.allreduce(float(np.max(np.abs(r1))) if r1.size else 0.0, op=MPI.MAX)
+    assert scale > 0.0
+    assert global_max(WORLD, np.abs(r3 - r1)) < 1e-12 * scale
+    i1, i3 = _ybar_rows(0.0, 1.0), _ybar_rows(0.0, 3.0)
+    assert global_max(WORLD, np.abs(i3 - i1)) > 0.1 * global_max(WORLD, np.abs(i1))

@@ -281,7 +281,7 @@ class ClotModel:
         return self.damage.breaking_weight(d, H_TC, ufl_backend())
 
     def breaking_weight_of(self, s: MaterialState):
-        """``breaking_weight`` at the material point ``s`` (UFL)."""
+        """``breaking_weight`` at the material point ``s`` (UFL; 0.0 without f_res)."""
         if not self.damage.has_residual:
             return 0.0
         _, H_TC, _ = self.switches_of(s)

@@ -63,6 +63,10 @@ class NeoHookeanSolid:
         """Y = 0 (no damage; no compaction point to guard)."""
         return self.local_driving_force(s)
 
+    def breaking_weight_of(self, s):
+        """0.0: no broken points."""
+        return 0.0
+
     def crack_drainage(self, s):
         """None: no broken points."""
         return None

@@ -130,6 +130,12 @@ class MaterialModel(Protocol):
         such as ``guard * sqrt(J - J_cp)``, NaN beyond the compaction point."""
         ...
 
+    def breaking_weight_of(self, s: MaterialState):
+        """Share w in [0, 1] of the point's solid that is broken (UFL; the float 0.0 for a
+        model without broken points): the forms pose the Ybar equation in the reference
+        configuration where w = 1."""
+        ...
+
     def crack_drainage(self, s: MaterialState):
         """Coefficient c >= 0 (1/(MPa s), UFL) of a fluid exchange with the ambient, c p per
         unit reference volume and time, in the volume balance (broken points draining into

@@ -33,16 +33,17 @@ from .common import Case, CaseSetup, Study, length_scale, model_parameters, plot
 
 SHEAR_RATE = 1.0 / 6.0  # mm/s (Sec. 4.4)
 RATIOS = (0.5, 0.75, 1.0)
-#: the softening control of this specimen (docs/fracture.md, "The double-edge specimen"):
-#: points start to break at f = 2 f_res = 0.06 (d >= 0.94 d_cri) instead of 0.006, into a
-#: residual solid of r_res f_res = 0.003 of the intact moduli (the package's default f_res
-#: with r_res = 1). With the default f_res = 0.003 the Newton solve stalls at the notch
-#: roots at 87 % of the peak, in almost broken points (d up to 0.996 d_cri, J < 1 but sheared
-#: past I1 = 3, under pore suction) that are degraded but not yet handed over; with 0.03
-#: and 0.1 the quick case separates at u_y/u_x = 0.5 and 1.0 (not yet at 0.75), the peak
-#: 0.23 % higher and u_c 0.07 % earlier.
+#: the softening control of this specimen (docs/fracture.md, "The double-edge specimen" and
+#: "The nonlocal equation in broken elements"): points start to break at f = 2 f_res = 0.06
+#: (d >= 0.94 d_cri) instead of 0.006, into a residual solid of r_res f_res = 0.0009 of the
+#: intact moduli. With the default f_res = 0.003 the Newton solve stalls at the notch roots
+#: at 87 % of the peak, in almost broken points (d up to 0.996 d_cri, J < 1 but sheared past
+#: I1 = 3, under pore suction) that are degraded but not yet handed over; with r_res = 0.1 the
+#: residual solid of the opened band carries 6-9 % of the peak in shear. With f_res = r_res =
+#: 0.03 the quick case separates at u_y/u_x = 0.5, 0.75 and 1.0; the peak is 0.23 % higher and
+#: u_c 0.07 % earlier than with the default f_res (r_res acts only on broken points).
 F_RES = 0.03
-RESIDUAL_RATIO = 0.1
+RESIDUAL_RATIO = 0.03
 
 FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 12.0, "du": 0.1,
         "du_max": 0.25, "stop_drop": 0.5, "every": 10, "max_cutbacks": 6, "petsc": None}
