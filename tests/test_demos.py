@@ -331,3 +331,26 @@ def test_combining_finished_rate_runs(mpi_tmp_path):
     with pytest.raises(FileNotFoundError, match="summary.json"):
         sent.run_rates(quick=True, out=mpi_tmp_path / "e", combine=[out / "curves"],
                        plots=False)
+
+
+def test_to_separation_replaces_the_force_drop():
+    """``--to-separation`` (``Study.separate``): a demo case stops at separation instead of
+    its force drop, with the separation stepping (damage-increment limit 0.1, 12 cut-backs)
+    unless the case's own is stricter; nothing else of the case changes."""
+    import dataclasses
+
+    from clot_fenicsx.cli import build_parser
+    from clot_fenicsx.studies import mixed_mode
+    from clot_fenicsx.studies.common import to_separation
+
+    case = mixed_mode._case("c", "c", 0.75, mixed_mode.settings(True))
+    assert case.stop_drop == 0.02 and not case.stop_at_separation
+    sep = to_separation(case)
+    assert sep.stop_drop is None and sep.stop_at_separation
+    assert (sep.damage_increment, sep.max_cutbacks) == (0.1, 12)
+    assert (sep.params, sep.u_end, sep.du, sep.rate) == (case.params, case.u_end, case.du,
+                                                          case.rate)
+    strict = to_separation(dataclasses.replace(case, damage_increment=0.05, max_cutbacks=20))
+    assert (strict.damage_increment, strict.max_cutbacks) == (0.05, 20)
+    args = build_parser().parse_args(["demo", "mixed-mode", "--quick", "--to-separation"])
+    assert args.to_separation is True

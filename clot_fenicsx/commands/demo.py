@@ -54,6 +54,11 @@ def register(subparsers) -> None:
                    help="sent-rates only: analyse the cases of finished sent-rates runs (their "
                    "output folders, e.g. subsets run as separate jobs with --rates) together, "
                    "without running any case; writes the combined report to --out")
+    p.add_argument("--to-separation", action="store_true",
+                   help="run every case until the specimen has separated (force below 5 %% of "
+                   "its maximum and a broken band across it) instead of stopping at the "
+                   "demo's force drop, with a damage-increment limit of 0.1 per step and 12 "
+                   "cut-backs; takes much longer (quick double-edge: 400-470 s per case)")
     p.add_argument("--verbose", "-v", action="store_true", help="log every time step")
     p.set_defaults(func=run)
 
@@ -72,6 +77,7 @@ def run(args) -> int:
 
     # a progress line of the running case every 10 s (every step with -v), on rank 0
     Study.progress = {"interval": 10.0, "every_step": bool(args.verbose)}
+    Study.separate = bool(args.to_separation)
     sim_level = logging.INFO if args.verbose else logging.ERROR
     logging.getLogger("clot_fenicsx.simulation").setLevel(sim_level if comm.rank == 0
                                                           else logging.ERROR)

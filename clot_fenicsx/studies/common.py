@@ -61,9 +61,30 @@ __all__ = [
     "model_parameters",
     "plot_curves",
     "run_case",
+    "SEPARATION_STEPPING",
+    "to_separation",
 ]
 
 log = logging.getLogger("clot_fenicsx.studies")
+
+
+#: the time-step control of the runs to separation (docs/fracture.md): at most this damage
+#: increment per step, and this many cut-backs per step
+SEPARATION_STEPPING = {"damage_increment": 0.1, "max_cutbacks": 12}
+
+
+def to_separation(case: Case) -> Case:
+    """``case`` run until the specimen has separated (force below 5 % of its maximum and a
+    broken band across, status "separated") instead of stopping at a force drop, with the
+    separation stepping: a damage-increment limit of at most 0.1 per step and at least 12
+    cut-backs (``SEPARATION_STEPPING``; the case's own, where stricter, is kept)."""
+    limit = SEPARATION_STEPPING["damage_increment"]
+    if case.damage_increment is not None:
+        limit = min(limit, case.damage_increment)
+    return dataclasses.replace(case, stop_drop=None, stop_at_separation=True,
+                               damage_increment=limit,
+                               max_cutbacks=max(case.max_cutbacks,
+                                                SEPARATION_STEPPING["max_cutbacks"]))
 
 
 #: keys of CaseResult.summary() that are not case metadata
@@ -209,8 +230,13 @@ class Study:
     #: progress lines of every case (``clot_fenicsx.progress``; None: none): the demo
     #: command sets them, the tests leave them off
     progress: dict | None = None
+    #: run every case to separation (``to_separation``; the demo command's
+    #: ``--to-separation``) instead of stopping at the demo's force drop
+    separate: bool = False
 
     def run(self, case: Case) -> CaseResult:
+        if self.separate and not case.stop_at_separation:
+            case = to_separation(case)
         header = dict(self.metadata, demo=self.name, case=case.name,
                       parameters=json.dumps(case.model().parameter_dict()))
         r = run_case(case, self.out, self.comm, prefix=f"{_sanitize(self.name)}_",

@@ -32,14 +32,22 @@ l = 0.8 mm competes with the pin-bearing zones; only the trends between cases ar
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
 from ..crack import PAPER_DIFFUSIVITY
 from ..postprocess import crack_angle
-from .common import Case, CaseSetup, Study, length_scale, model_parameters, plot_curves
+from .common import (
+    SEPARATION_STEPPING,  # noqa: F401 (re-exported: the stepping of the separation runs)
+    Case,
+    CaseSetup,
+    Study,
+    length_scale,
+    model_parameters,
+    plot_curves,
+    to_separation,
+)
 
 RATE_10_MM_PER_MIN = 10.0 / 60.0  # mm/s
 FIBRIN = (("high", 0.643), ("middle", 0.35), ("low", 0.15))
@@ -73,9 +81,6 @@ FULL["rates"] = tuple(range(len(RATES)))
 SEPARATED_CASE = "low"
 QUICK["separated"] = (SEPARATED_CASE,)
 FULL["separated"] = tuple(name for name, _ in FIBRIN)
-#: the time-step control of the runs to separation (docs/fracture.md): at most this damage
-#: increment per step, and this many cut-backs per step
-SEPARATION_STEPPING = {"damage_increment": 0.1, "max_cutbacks": 12}
 
 
 def settings(quick: bool) -> dict:
@@ -225,8 +230,7 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
         case = _case(f"fibrin_{name}", f"n_fib = {n_fib:g} ({name})", name, RATE_10_MM_PER_MIN,
                      cfg, cfg["u_end"], cfg["stop_drop"], levels)
         if name in cfg["separated"]:
-            case = dataclasses.replace(case, stop_drop=None, stop_at_separation=True,
-                                       **SEPARATION_STEPPING)
+            case = to_separation(case)
         results[name] = study.run(case)
     order = [results[n] for n, _ in FIBRIN]  # high, middle, low
     fmax = [r.peak.force for r in order]
