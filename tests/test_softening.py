@@ -307,7 +307,7 @@ def test_ybar_equation_of_broken_points_is_posed_in_the_reference_configuration(
     same stretch changes its rows by far more than round-off."""
     broken = CONTROLLED.d_cri * (1.0 - 0.25 * CONTROLLED.f_res)
     r1, r3 = _ybar_rows(broken, 1.0), _ybar_rows(broken, 3.0)
-    scale = WORLD.allreduce(float(np.max(np.abs(r1))) if r1.size else 0.0, op=MPI.MAX)
+    scale = global_max(WORLD, np.abs(r1))
     assert scale > 0.0
     assert global_max(WORLD, np.abs(r3 - r1)) < 1e-12 * scale
     i1, i3 = _ybar_rows(0.0, 1.0), _ybar_rows(0.0, 3.0)

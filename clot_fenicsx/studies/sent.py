@@ -39,7 +39,6 @@ import numpy as np
 from ..crack import PAPER_DIFFUSIVITY
 from ..postprocess import crack_angle
 from .common import (
-    SEPARATION_STEPPING,  # noqa: F401 (re-exported: the stepping of the separation runs)
     Case,
     CaseSetup,
     Study,
