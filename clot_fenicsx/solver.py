@@ -53,6 +53,23 @@ LINEAR_SOLVERS = {
         "pc_factor_mat_solver_type": "mumps",
         "mat_mumps_icntl_22": 1,
     },
+    # MUMPS LU of an earlier Jacobian as the preconditioner of GMRES on the current one
+    # (NonlinearSolver, REUSING): the factorization is kept across Newton iterations,
+    # staggered passes and steps while GMRES converges within REFRESH_ITERATIONS, and
+    # renewed after a slower linear solve or a failed one (then the Newton iteration is
+    # repeated with the fresh factors). The Newton iteration itself is unchanged: the
+    # operator is the current Jacobian, solved to ksp_rtol.
+    "mumps_reuse": {
+        "ksp_type": "gmres",
+        "ksp_pc_side": "right",
+        "ksp_norm_type": "unpreconditioned",
+        "ksp_rtol": 1e-10,
+        "ksp_atol": 1e-30,
+        "ksp_max_it": 30,
+        "ksp_gmres_restart": 30,
+        "pc_type": "lu",
+        "pc_factor_mat_solver_type": "mumps",
+    },
     # Iterative: GMRES with a block-triangular Schur-complement preconditioner of the
     # (u | p, Ybar) saddle-point structure. Displacement block: smoothed-aggregation AMG
     # (GAMG, Chebyshev/Jacobi smoothing) with the rigid-body modes as near-null space;
@@ -89,6 +106,15 @@ FIELDSPLITS = {
     "fieldsplit_gamg": (("u", (0,)), ("pY", (1, 2))),
 }
 
+#: configurations whose factorization is kept across Newton iterations (see "mumps_reuse")
+REUSING = ("mumps_reuse",)
+#: a linear solve on old factors of more GMRES iterations than this renews the factorization
+#: for the next one. An iteration count, not a measured cost, so that every rank and every
+#: rerun takes the same decisions (the same numbers on 1 and 2 ranks); at 50k-200k DOFs one
+#: MUMPS factorization costs about as much as 10-15 GMRES iterations on its factors
+#: (docs/performance.md)
+REFRESH_ITERATIONS = 10
+
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 
 
@@ -107,10 +133,11 @@ class SolveTimings:
     linear_solve: float = 0.0
     residual_calls: int = 0
     jacobian_calls: int = 0
+    factorizations: int = 0  # numeric LU factorizations (= jacobian_calls without reuse)
 
     def reset(self):
         self.residual = self.jacobian = self.linear_solve = 0.0
-        self.residual_calls = self.jacobian_calls = 0
+        self.residual_calls = self.jacobian_calls = self.factorizations = 0
 
 
 @dataclass
@@ -143,6 +170,11 @@ class NonlinearSolver:
         self.a = compat.form(J, name=f"{name}_jacobian")
         self.b = fem_petsc.create_vector(self.L)
         self.A = fem_petsc.create_matrix(self.a)
+        # with a reusing configuration the factorization is of P, a copy of an earlier A
+        self.reuse = linear_solver in REUSING
+        self.P = fem_petsc.create_matrix(self.a) if self.reuse else None
+        self._refresh = True  # renew P (and so the factorization) at the next Jacobian
+        self._fresh = False  # the last Jacobian's linear solve ran on fresh factors
         self.x = self.b.duplicate()
         self.timings = SolveTimings()
         self._norms = []
@@ -177,7 +209,7 @@ class NonlinearSolver:
         self._release_options = weakref.finalize(self, _release_options, mine)
         self._release_options.atexit = False  # PETSc may be finalized by then
         self.snes.setFunction(self._residual, self.b)
-        self.snes.setJacobian(self._jacobian, self.A)
+        self.snes.setJacobian(self._jacobian, self.A, self.P if self.reuse else self.A)
         self.snes.setMonitor(self._monitor)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
@@ -234,6 +266,23 @@ class NonlinearSolver:
         A.zeroEntries()
         fem_petsc.assemble_matrix(A, self.a, bcs=self.bcs)
         A.assemble()
+        if not self.reuse:
+            self.timings.factorizations += 1
+        else:
+            # factors of the current Jacobian for this iteration's linear solve? Yes when
+            # the last solve on old factors needed more than REFRESH_ITERATIONS
+            self._fresh = self._refresh or (
+                not self._fresh and snes.getKSP().getIterationNumber() > REFRESH_ITERATIONS)
+            if self._fresh:
+                # P changes state, so the PC set-up of this iteration refactors it
+                if self.timings.factorizations == 0:  # P not assembled yet: A's pattern
+                    P.zeroEntries()
+                    fem_petsc.assemble_matrix(P, self.a, bcs=self.bcs)
+                    P.assemble()
+                else:
+                    A.copy(P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
+                self._refresh = False
+                self.timings.factorizations += 1
         self.timings.jacobian += time.perf_counter() - t0
         self.timings.jacobian_calls += 1
 
@@ -245,30 +294,43 @@ class NonlinearSolver:
         """Newton solve from the current ``w``; raises SolverError unless converged.
 
         ``rtol``/``atol`` replace the SNES tolerances for this solve only (e.g. inexact
-        intermediate passes of a staggered scheme)."""
+        intermediate passes of a staggered scheme). With a reusing configuration a linear
+        solve that fails on old factors renews them, and Newton goes on from its last
+        iterate towards the same (now absolute) tolerance."""
         self._norms = []
         compat.petsc_vector(self.w).copy(self.x)
         saved = self.snes.getTolerances()
         floor = self.reference_tol * self.reference
+        rtol_eff = saved[0] if rtol is None else rtol
         atol_eff = max(saved[1] if atol is None else atol, floor)
-        self.snes.setTolerances(rtol=saved[0] if rtol is None else rtol, atol=atol_eff)
+        self.snes.setTolerances(rtol=rtol_eff, atol=atol_eff)
         t0 = time.perf_counter()
         res_before, jac_before = self.timings.residual, self.timings.jacobian
+        its = linear_its = 0
         try:
-            self.snes.solve(None, self.x)
+            while True:
+                self.snes.solve(None, self.x)
+                its += self.snes.getIterationNumber()
+                linear_its += self.snes.getLinearSolveIterations()
+                reason = self.snes.getConvergedReason()
+                if not (self.reuse and not self._fresh and its < saved[3] and reason
+                        == PETSc.SNES.ConvergedReason.DIVERGED_LINEAR_SOLVE):
+                    break
+                # GMRES did not converge on old factors: renew them, go on from here
+                self._refresh = True
+                target = max(atol_eff, rtol_eff * self._norms[0])
+                self._norms.pop()  # the monitor reports the current norm again
+                self.snes.setTolerances(rtol=0.0, atol=target, max_it=saved[3] - its)
         finally:
-            self.snes.setTolerances(rtol=saved[0], atol=saved[1])
+            self.snes.setTolerances(rtol=saved[0], atol=saved[1], max_it=saved[3])
         elapsed = time.perf_counter() - t0
         # the linear solve is what remains after assembly
         self.timings.linear_solve += max(
             0.0,
             elapsed - (self.timings.residual - res_before) - (self.timings.jacobian - jac_before),
         )
-        reason = self.snes.getConvergedReason()
-        its = self.snes.getIterationNumber()
         self._sync(self.x)
-        result = SolveResult(its, reason, list(self._norms),
-                             self.snes.getLinearSolveIterations())
+        result = SolveResult(its, reason, list(self._norms), linear_its)
         if reason <= 0 or not np.all(np.isfinite(self._norms[-1:])):
             raise SolverError(
                 f"SNES did not converge: reason {result.reason_name} ({reason}) after {its} "
@@ -303,6 +365,8 @@ class NonlinearSolver:
             index_set.destroy()
         self.snes.destroy()
         self.A.destroy()
+        if self.P is not None:
+            self.P.destroy()
         self.b.destroy()
         self.x.destroy()
 

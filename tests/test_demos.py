@@ -242,6 +242,7 @@ def test_rate_selection_names_and_orders_the_rates():
     (["demo", "plate-hole", "--rates", "1/3"], "sent-rates only"),
     (["demo", "sent-rates", "--combine", "no/such/folder"], "no summary.json in no/such/folder"),
     (["demo", "plate-hole", "--combine", "x"], "sent-rates only"),
+    (["demo", "plate-hole", "--linear-solver", "lu"], "--linear-solver 'lu' is unknown"),
 ])
 def test_demo_command_rejects_bad_rates(argv, message, capsys):
     from clot_fenicsx.cli import main
@@ -354,3 +355,23 @@ def test_to_separation_replaces_the_force_drop():
     assert (strict.damage_increment, strict.max_cutbacks) == (0.05, 20)
     args = build_parser().parse_args(["demo", "mixed-mode", "--quick", "--to-separation"])
     assert args.to_separation is True
+
+
+def test_demo_linear_solver_reaches_every_case(mpi_tmp_path):
+    """``--linear-solver NAME`` (``Study.linear_solver``) replaces the linear solver of a
+    case and nothing else of it."""
+    from clot_fenicsx.cli import build_parser
+    from clot_fenicsx.studies import mixed_mode
+    from clot_fenicsx.studies.common import Study
+
+    case = mixed_mode._case("c", "c", 0.75, mixed_mode.settings(True))
+    study = Study("t", "t", mpi_tmp_path, quick=True)
+    study.separate, study.linear_solver = False, None
+    assert study.prepare(case) == case
+    study.linear_solver = "mumps_reuse"
+    reused = study.prepare(case)
+    assert reused.problem_options == {**case.problem_options, "linear_solver": "mumps_reuse"}
+    assert (reused.params, reused.u_end, reused.stop_drop) == (case.params, case.u_end,
+                                                               case.stop_drop)
+    args = build_parser().parse_args(["demo", "sent-rates", "--linear-solver", "mumps_reuse"])
+    assert args.linear_solver == "mumps_reuse"

@@ -88,3 +88,71 @@ def test_solvers_release_their_options():
     gc.collect()
     assert db.getAll().get("release_user_snes_max_it") == "3"
     db.delValue("release_user_snes_max_it")
+
+
+def _loaded_problem(prefix, linear_solver, **options):
+    """The problem of ``_problem`` with the source as a Constant (changed between solves) and
+    ordinary tolerances."""
+    msh = mesh.create_unit_square(MPI.COMM_WORLD, 8, 8)
+    V = compat.function_space(msh, compat.scalar_element(msh.ufl_cell(), 1))
+    u = fem.Function(V)
+    v = ufl.TestFunction(V)
+    f = fem.Constant(msh, 10.0)
+    F = (1 + u**2) * ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx - f * v * ufl.dx
+    J = ufl.derivative(F, u, ufl.TrialFunction(V))
+    fdim = msh.topology.dim - 1
+    msh.topology.create_connectivity(fdim, msh.topology.dim)
+    facets = mesh.exterior_facet_indices(msh.topology)
+    bc = fem.dirichletbc(fem.Constant(msh, 0.0), fem.locate_dofs_topological(V, fdim, facets), V)
+    opts = {"snes_rtol": 1e-10, "snes_atol": 1e-12, "snes_max_it": 20, **options}
+    solver = NonlinearSolver(F, J, u, [bc], prefix=prefix, options=opts,
+                             linear_solver=linear_solver, name="reference_test")
+    return solver, u, f
+
+
+def _solve_sequence(solver, u, f, sources=(10.0, 11.0, 12.0, 30.0)):
+    out = []
+    for value in sources:
+        f.value = value
+        res = solver.solve()
+        out.append((res.iterations, u.x.array.copy()))
+    return out
+
+
+def test_reused_factorization_gives_the_same_newton_iterates():
+    """``mumps_reuse``: GMRES on the current Jacobian, preconditioned by the LU factors of an
+    earlier one, kept over Newton iterations and solves. The Newton iterates are those of a
+    fresh LU per iteration (same iteration counts, the same solution to the tolerances), with
+    fewer factorizations than Newton iterations."""
+    ref_solver, ref_u, ref_f = _loaded_problem("reuse_ref_", "mumps")
+    new_solver, new_u, new_f = _loaded_problem("reuse_new_", "mumps_reuse")
+    ref = _solve_sequence(ref_solver, ref_u, ref_f)
+    new = _solve_sequence(new_solver, new_u, new_f)
+    for (its_a, u_a), (its_b, u_b) in zip(ref, new):
+        assert its_a == its_b
+        assert np.max(np.abs(u_a - u_b)) <= 1e-9 * np.max(np.abs(u_a))
+    t_ref, t_new = ref_solver.timings, new_solver.timings
+    assert t_ref.factorizations == t_ref.jacobian_calls
+    assert t_new.jacobian_calls == t_ref.jacobian_calls
+    assert 1 <= t_new.factorizations < t_new.jacobian_calls / 2
+    ref_solver.destroy()
+    new_solver.destroy()
+
+
+def test_stale_factors_are_renewed_when_gmres_fails():
+    """With at most 2 GMRES iterations old factors cannot reach ksp_rtol: the failed linear
+    solve renews the factors and Newton goes on from its last iterate to the same solution."""
+    ref_solver, ref_u, ref_f = _loaded_problem("stale_ref_", "mumps")
+    new_solver, new_u, new_f = _loaded_problem("stale_new_", "mumps_reuse", ksp_max_it=2)
+    ref = _solve_sequence(ref_solver, ref_u, ref_f)
+    new = _solve_sequence(new_solver, new_u, new_f)
+    for (_, u_a), (_, u_b) in zip(ref, new):
+        assert np.max(np.abs(u_a - u_b)) <= 1e-9 * np.max(np.abs(u_a))
+    # a renewal repeats the failed Newton iteration's Jacobian: the factorizations are the
+    # first one and one per repeat
+    t_ref, t_new = ref_solver.timings, new_solver.timings
+    repeats = t_new.jacobian_calls - t_ref.jacobian_calls
+    assert repeats >= 1
+    assert t_new.factorizations == repeats + 1
+    ref_solver.destroy()
+    new_solver.destroy()

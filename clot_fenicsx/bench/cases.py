@@ -56,6 +56,7 @@ class StepTiming:
     solve_iterations: list  # SNES iterations of each solve (one per pass, + a final one)
     linear_iterations: list  # Krylov iterations of each solve
     force: float
+    factorizations: int = 0  # numeric LU factorizations (fewer than SNES its with reuse)
 
 
 @dataclass
@@ -97,6 +98,10 @@ class BenchResult:
         return int(sum(s.snes_iterations for s in self.steps))
 
     @property
+    def factorizations(self) -> int:
+        return int(sum(s.factorizations for s in self.steps))
+
+    @property
     def time_per_newton(self) -> float:
         """Residual + Jacobian assembly + linear solve per SNES iteration (s)."""
         work = self.total("residual") + self.total("jacobian") + self.total("linear_solve")
@@ -136,6 +141,7 @@ class BenchResult:
                  for si, li in zip(s.solve_iterations, s.linear_iterations) if si > 0]),
             "run_time": self.run_time,
             "newton_iterations": self.newton_iterations,
+            "factorizations": self.factorizations,
             "time_per_newton": self.time_per_newton,
             "step_time_per_newton": self.step_time_per_newton,
             "fractions": self.fractions,
@@ -278,7 +284,7 @@ def _step_timings(start, marks, recorder) -> list:
             record.step, wall, parts, record.snes_iterations, record.stagger_passes,
             [s.iterations for s in solves],
             [getattr(s, "linear_iterations", 0) for s in solves],
-            float(record.force)))
+            float(record.force), counters["factorizations"] - prev_c["factorizations"]))
         prev_t, prev_c, prev_n = t_mark, counters, n_solves
     return timings
 
@@ -298,7 +304,8 @@ def _counters(sim, recorder) -> dict:
     t = recorder.timings
     return {"compile": compile_timer.total(), "residual": t.residual,
             "jacobian": t.jacobian, "linear_solve": t.linear_solve,
-            "return_map": sim.timings["return_map"], "output": sim.timings["output"]}
+            "return_map": sim.timings["return_map"], "output": sim.timings["output"],
+            "factorizations": t.factorizations}
 
 
 def _newton_check(problem, solver, t, dt) -> dict:

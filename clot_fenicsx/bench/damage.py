@@ -133,6 +133,9 @@ def run_damage_case(comm, mesh: str = "h0.3", out_dir=None, stop_drop: float | N
         # machine-independent: Newton iterations (Jacobian assemblies) of accepted and of
         # rejected attempts (wall times on a shared machine vary by 30 % from run to run)
         "newton_iterations": newton, "rejected_newton_iterations": newton_rejected,
+        # numeric LU factorizations of the whole case, accepted and rejected attempts (one
+        # per Newton iteration unless the linear solver reuses them)
+        "factorizations": run.problem.solver.timings.factorizations,
         "rejected_iteration_share": (newton_rejected / (newton + newton_rejected)
                                      if newton + newton_rejected else None),
         "steps": steps, "regimes": regimes(steps),

@@ -17,7 +17,8 @@ def _case_line(r: BenchResult) -> str:
     its = [i for s in r.steps for i in s.solve_iterations]
     return (f"  {r.model:8s} {r.linear_solver:15s} {r.dofs:8d} dofs  {len(r.steps)} steps  "
             f"median step {r.median('wall'):7.3f} s  SNES/step {r.median('snes_iterations'):3.0f} "
-            f"(per solve {_median(its):.0f})  passes {r.median('stagger_passes'):.0f}  "
+            f"(per solve {_median(its):.0f})  LU {r.factorizations}  "
+            f"passes {r.median('stagger_passes'):.0f}  "
             f"t/Newton {r.time_per_newton:6.3f} s  return map {100 * f['return_map']:4.1f} %  "
             f"peak +{sum(r.peak_rss_mb) - sum(r.rss_before_mb):7.1f} MB (set-up peak "
             f"+{sum(r.peak_rss_setup_mb) - sum(r.rss_before_mb):.1f}, after set-up "

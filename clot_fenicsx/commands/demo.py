@@ -59,6 +59,12 @@ def register(subparsers) -> None:
                    "its maximum and a broken band across it) instead of stopping at the "
                    "demo's force drop, with a damage-increment limit of 0.1 per step and 12 "
                    "cut-backs; takes much longer (quick double-edge: 400-470 s per case)")
+    p.add_argument("--linear-solver", metavar="NAME", default=None,
+                   help="the linear solver of every case, a configuration of "
+                   "solver.LINEAR_SOLVERS (default mumps: a fresh LU per Newton iteration); "
+                   "mumps_reuse keeps the LU factors as GMRES preconditioner while they pay: "
+                   "about 20 %% faster per step at 200k DOFs, slower below 100k "
+                   "(docs/performance.md)")
     p.add_argument("--verbose", "-v", action="store_true", help="log every time step")
     p.set_defaults(func=run)
 
@@ -78,6 +84,14 @@ def run(args) -> int:
     # a progress line of the running case every 10 s (every step with -v), on rank 0
     Study.progress = {"interval": 10.0, "every_step": bool(args.verbose)}
     Study.separate = bool(args.to_separation)
+    if args.linear_solver is not None:
+        from clot_fenicsx.solver import LINEAR_SOLVERS
+
+        if args.linear_solver not in LINEAR_SOLVERS:
+            print(f"clot-fenicsx demo: --linear-solver {args.linear_solver!r} is unknown; "
+                  f"allowed: {', '.join(sorted(LINEAR_SOLVERS))}", file=sys.stderr)
+            return 2
+    Study.linear_solver = args.linear_solver
     sim_level = logging.INFO if args.verbose else logging.ERROR
     logging.getLogger("clot_fenicsx.simulation").setLevel(sim_level if comm.rank == 0
                                                           else logging.ERROR)

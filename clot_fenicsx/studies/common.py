@@ -233,10 +233,22 @@ class Study:
     #: run every case to separation (``to_separation``; the demo command's
     #: ``--to-separation``) instead of stopping at the demo's force drop
     separate: bool = False
+    #: the linear solver of every case (a name of ``solver.LINEAR_SOLVERS``; the demo
+    #: command's ``--linear-solver``); None: each case's own (MUMPS)
+    linear_solver: str | None = None
 
-    def run(self, case: Case) -> CaseResult:
+    def prepare(self, case: Case) -> Case:
+        """``case`` as this study runs it: to separation (``separate``) and with the
+        study's ``linear_solver``, when set."""
         if self.separate and not case.stop_at_separation:
             case = to_separation(case)
+        if self.linear_solver is not None:
+            case = dataclasses.replace(case, problem_options={
+                **(case.problem_options or {}), "linear_solver": self.linear_solver})
+        return case
+
+    def run(self, case: Case) -> CaseResult:
+        case = self.prepare(case)
         header = dict(self.metadata, demo=self.name, case=case.name,
                       parameters=json.dumps(case.model().parameter_dict()))
         r = run_case(case, self.out, self.comm, prefix=f"{_sanitize(self.name)}_",
