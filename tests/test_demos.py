@@ -375,3 +375,20 @@ def test_demo_linear_solver_reaches_every_case(mpi_tmp_path):
                                                                case.stop_drop)
     args = build_parser().parse_args(["demo", "sent-rates", "--linear-solver", "mumps_reuse"])
     assert args.linear_solver == "mumps_reuse"
+
+
+def test_log_log_slope_and_its_standard_error():
+    """The band-width exponent of the plate study and its uncertainty: exact on a power law,
+    the textbook standard error sqrt(SSR / (n - 2) / Sxx) on scattered points."""
+    from clot_fenicsx.studies.plate_hole import log_log_slope
+
+    slope, err = log_log_slope([0.05, 0.1, 0.2, 0.4], [0.3 * x**1.5 for x in (0.05, 0.1, 0.2, 0.4)])
+    assert slope == pytest.approx(1.5, rel=1e-12) and err == pytest.approx(0.0, abs=1e-12)
+    x, y = np.log([1.0, 2.0, 4.0]), np.log([2.0, 4.4, 7.5])
+    b, a = np.polyfit(x, y, 1)
+    ssr = np.sum((y - b * x - a) ** 2)
+    slope, err = log_log_slope(np.exp(x), np.exp(y))
+    assert slope == pytest.approx(b)
+    assert err == pytest.approx(np.sqrt(ssr / 1 / np.sum((x - x.mean()) ** 2)))
+    assert 0.05 < err < 0.2
+    assert np.isnan(log_log_slope([1.0, 2.0], [1.0, 3.0])[1])

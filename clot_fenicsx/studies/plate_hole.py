@@ -232,11 +232,13 @@ def _cd_claims(study, cfg, cd_results, bands, ls):
                 + ", ".join(f"{bands[r.name].get('d_max', 0):.2g}" for r in cd_results) + ")",
                 bool(np.all(np.diff(wc) > 0)) if np.isfinite(wc).all() else None)
     if np.isfinite(wc).all() and min(wc) > 0:
-        slope = float(np.polyfit(np.log(ls), np.log(wc), 1)[0])
+        slope, err = log_log_slope(ls, wc)
         study.numbers["band_width_exponent_vs_l"] = slope
+        study.numbers["band_width_exponent_vs_l_std_error"] = err
         study.claim("Fig. 12", "proportional relationship between the damage bandwidth and the "
                     "regularization parameter",
-                    f"log-log slope of width vs l = sqrt(c_d0/β_d): {slope:.2f} "
+                    f"at the force maximum, log-log slope of width vs l = sqrt(c_d0/β_d): "
+                    f"{slope:.2f} ± {err:.2f} "
                     "(1 = proportional to l, 2 = proportional to c_d0/β_d)",
                     bool(0.5 < slope < 2.5), "criterion: slope between 0.5 and 2.5")
     fc = [r.peak.force for r in cd_results]
@@ -274,14 +276,45 @@ def _separation_claims(study, ladder, cd_results, ls):
                     for r in everyone),
                 "separated: force < 5 % of the peak and a d >= 0.95 d_cri band from the hole "
                 "to the outer edge")
+    wl = [sep[r.name].get("wake_band_width_mm") for r in ladder]
+    study.numbers["ladder_wake_band_widths_mm"] = wl
+    if all(w is not None and w > 0 for w in wl):
+        spread = (max(wl) - min(wl)) / float(np.mean(wl))
+        study.claim("Fig. 10", "behind the crack the damage band has nearly the same width on "
+                    "the three meshes",
+                    "wake band widths " + ", ".join(f"{w:.3g}" for w in wl) + " mm on h_min = "
+                    + ", ".join(r.name.removeprefix("mesh_") for r in ladder)
+                    + f" (spread {100 * spread:.0f} %)", bool(spread < 0.25),
+                    "measured across the crack halfway along it in the last state; "
+                    "criterion: spread < 25 %")
     ww = [sep[r.name].get("wake_band_width_mm") for r in cd_results]
     if all(w is not None and w > 0 for w in ww):
-        slope_w = float(np.polyfit(np.log(ls), np.log(ww), 1)[0])
+        slope_w, err_w = log_log_slope(ls, ww)
         study.numbers["wake_band_width_exponent_vs_l"] = slope_w
+        study.numbers["wake_band_width_exponent_vs_l_std_error"] = err_w
         study.claim("Fig. 12", "the damage band behind the crack tip broadens with c_d/β_d",
                     "wake band widths " + ", ".join(f"{w:.3g}" for w in ww) + " mm, log-log "
-                    f"slope vs l {slope_w:.2f}", bool(np.all(np.diff(ww) > 0)),
-                    "measured across the crack halfway along it in the last state")
+                    f"slope vs l {slope_w:.2f} ± {err_w:.2f}", bool(np.all(np.diff(ww) > 0)),
+                    "measured across the crack halfway along it in the last state; ± the "
+                    "slope's standard error from the scatter about the fitted line")
+        study.claim("Fig. 12", "behind the crack tip the bandwidth is proportional to the "
+                    "regularization length l = sqrt(c_d0/β_d)",
+                    f"log-log slope of the wake band width vs l: {slope_w:.2f} ± {err_w:.2f}",
+                    bool(abs(slope_w - 1.0) <= max(0.25, 2.0 * err_w)),
+                    "criterion: slope within max(0.25, 2 standard errors) of 1")
+
+
+def log_log_slope(x, y) -> tuple[float, float]:
+    """Slope of the least-squares line through (ln x, ln y) and its standard error
+    (sqrt(SSR / (n - 2) / Sxx); nan for two points)."""
+    lx, ly = np.log(np.asarray(x, float)), np.log(np.asarray(y, float))
+    slope, intercept = np.polyfit(lx, ly, 1)
+    n = lx.size
+    if n <= 2:
+        return float(slope), math.nan
+    ssr = float(np.sum((ly - (slope * lx + intercept)) ** 2))
+    sxx = float(np.sum((lx - lx.mean()) ** 2))
+    return float(slope), math.sqrt(ssr / (n - 2) / sxx)
 
 
 def _figures(study, cfg, ladder, cd_results, bands, ls, wc):
