@@ -47,7 +47,7 @@ QUICK = {
     "cd_study": (0.09, 0.36, 1.44),
     "cd_mesh": "h0.15",
     "u_end": 3.0, "du": 0.15, "du_max": 0.3, "stop_drop": None, "every": 5,
-    "max_cutbacks": 12, "petsc": {"snes_max_it": 15}, "damage_increment": 0.1,
+    "max_cutbacks": 12, "petsc": {"snes_max_it": 8}, "damage_increment": 0.1,
     # the quick resolution's coarse far field (h_max 1.5, h_hole 0.4) with the band refined
     "mesh": {"resolution": "quick", "refine_height": 2.5},
 }
