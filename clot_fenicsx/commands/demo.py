@@ -63,7 +63,7 @@ def register(subparsers) -> None:
                    help="the linear solver of every case, a configuration of "
                    "solver.LINEAR_SOLVERS (default mumps: a fresh LU per Newton iteration); "
                    "mumps_reuse keeps the LU factors as GMRES preconditioner while they pay: "
-                   "about 20 %% faster per step at 200k DOFs, slower below 100k "
+                   "15-19 %% less time per step at 200k DOFs, slower below 100k "
                    "(docs/performance.md)")
     p.add_argument("--verbose", "-v", action="store_true", help="log every time step")
     p.set_defaults(func=run)
