@@ -175,6 +175,7 @@ class NonlinearSolver:
         self.P = fem_petsc.create_matrix(self.a) if self.reuse else None
         self._refresh = True  # renew P (and so the factorization) at the next Jacobian
         self._fresh = False  # the last Jacobian's linear solve ran on fresh factors
+        self._p_assembled = False  # P holds A's nonzero pattern (after its first renewal)
         self.x = self.b.duplicate()
         self.timings = SolveTimings()
         self._norms = []
@@ -275,10 +276,11 @@ class NonlinearSolver:
                 not self._fresh and snes.getKSP().getIterationNumber() > REFRESH_ITERATIONS)
             if self._fresh:
                 # P changes state, so the PC set-up of this iteration refactors it
-                if self.timings.factorizations == 0:  # P not assembled yet: A's pattern
+                if not self._p_assembled:  # the first time: assemble P for A's pattern
                     P.zeroEntries()
                     fem_petsc.assemble_matrix(P, self.a, bcs=self.bcs)
                     P.assemble()
+                    self._p_assembled = True
                 else:
                     A.copy(P, structure=PETSc.Mat.Structure.SAME_NONZERO_PATTERN)
                 self._refresh = False

@@ -13,27 +13,31 @@ from clot_fenicsx import compat
 from clot_fenicsx.solver import NonlinearSolver, SolverError
 
 
-def _problem(prefix):
-    """-div((1 + u^2) grad u) = 10 on the unit square, u = 0 on the boundary (nonlinear, so
-    Newton needs several iterations)."""
+def _problem(prefix, linear_solver="mumps", options=None):
+    """-div((1 + u^2) grad u) = f on the unit square, u = 0 on the boundary (nonlinear, so
+    Newton needs several iterations); f = 10 is a Constant that a test may change between
+    solves. Without ``options`` there is no relative and no absolute test: only the reference
+    scale can stop the solve. Returns (solver, u, f)."""
     msh = mesh.create_unit_square(MPI.COMM_WORLD, 8, 8)
     V = compat.function_space(msh, compat.scalar_element(msh.ufl_cell(), 1))
     u = fem.Function(V)
     v = ufl.TestFunction(V)
-    F = (1 + u**2) * ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx - 10.0 * v * ufl.dx
+    f = fem.Constant(msh, 10.0)
+    F = (1 + u**2) * ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx - f * v * ufl.dx
     J = ufl.derivative(F, u, ufl.TrialFunction(V))
     fdim = msh.topology.dim - 1
     msh.topology.create_connectivity(fdim, msh.topology.dim)
     facets = mesh.exterior_facet_indices(msh.topology)
     zero = fem.Constant(msh, 0.0)
     bc = fem.dirichletbc(zero, fem.locate_dofs_topological(V, fdim, facets), V)
-    # no relative test, no absolute test: only the reference scale can stop the solve
-    opts = {"snes_rtol": 0.0, "snes_atol": 0.0, "snes_max_it": 8}
-    return NonlinearSolver(F, J, u, [bc], prefix=prefix, options=opts, name="reference_test"), u
+    opts = {"snes_rtol": 0.0, "snes_atol": 0.0, "snes_max_it": 8} if options is None else options
+    solver = NonlinearSolver(F, J, u, [bc], prefix=prefix, options=opts,
+                             linear_solver=linear_solver, name="reference_test")
+    return solver, u, f
 
 
 def test_reference_scale_is_the_convergence_test():
-    solver, u = _problem("ref_a_")
+    solver, u, _ = _problem("ref_a_")
     with pytest.raises(SolverError, match="did not converge"):
         solver.solve()  # atol = rtol = 0: never converged (it ends at the round-off floor)
     u.x.array[:] = 0.0
@@ -47,7 +51,7 @@ def test_reference_scale_is_the_convergence_test():
 
 
 def test_reference_must_be_finite_and_non_negative():
-    solver, _ = _problem("ref_b_")
+    solver, _, _ = _problem("ref_b_")
     for ref, tol in ((-1.0, 1e-8), (np.nan, 1e-8), (1.0, -1e-8)):
         with pytest.raises(ValueError, match="finite and >= 0"):
             solver.set_reference(ref, tol)
@@ -72,7 +76,7 @@ def test_solvers_release_their_options():
     db = PETSc.Options()
     before = set(db.getAll())
     for i in range(60):  # 60 x ~12 options would overflow the database
-        solver, _ = _problem(f"release_{i}_")
+        solver, _, _ = _problem(f"release_{i}_")
         assert f"release_{i}_snes_max_it" in db.getAll()
         if i % 2:
             solver.destroy()
@@ -82,7 +86,7 @@ def test_solvers_release_their_options():
     assert not left, left
     # an option given by the user (command line, PETSC_OPTIONS) for a prefix is kept
     db["release_user_snes_max_it"] = 3
-    solver, _ = _problem("release_user_")
+    solver, _, _ = _problem("release_user_")
     assert solver.snes.getTolerances()[3] == 3
     del solver
     gc.collect()
@@ -91,23 +95,9 @@ def test_solvers_release_their_options():
 
 
 def _loaded_problem(prefix, linear_solver, **options):
-    """The problem of ``_problem`` with the source as a Constant (changed between solves) and
-    ordinary tolerances."""
-    msh = mesh.create_unit_square(MPI.COMM_WORLD, 8, 8)
-    V = compat.function_space(msh, compat.scalar_element(msh.ufl_cell(), 1))
-    u = fem.Function(V)
-    v = ufl.TestFunction(V)
-    f = fem.Constant(msh, 10.0)
-    F = (1 + u**2) * ufl.inner(ufl.grad(u), ufl.grad(v)) * ufl.dx - f * v * ufl.dx
-    J = ufl.derivative(F, u, ufl.TrialFunction(V))
-    fdim = msh.topology.dim - 1
-    msh.topology.create_connectivity(fdim, msh.topology.dim)
-    facets = mesh.exterior_facet_indices(msh.topology)
-    bc = fem.dirichletbc(fem.Constant(msh, 0.0), fem.locate_dofs_topological(V, fdim, facets), V)
+    """``_problem`` with ordinary tolerances."""
     opts = {"snes_rtol": 1e-10, "snes_atol": 1e-12, "snes_max_it": 20, **options}
-    solver = NonlinearSolver(F, J, u, [bc], prefix=prefix, options=opts,
-                             linear_solver=linear_solver, name="reference_test")
-    return solver, u, f
+    return _problem(prefix, linear_solver, opts)
 
 
 def _solve_sequence(solver, u, f, sources=(10.0, 11.0, 12.0, 30.0)):
