@@ -28,7 +28,7 @@ from .cases import (
 )
 from .postprocess import peak
 
-__all__ = ["CaseRun", "run_case"]
+__all__ = ["CaseRun", "case_fingerprint", "run_case"]
 
 log = logging.getLogger("clot_fenicsx.studies")
 
@@ -95,7 +95,6 @@ class CaseRun:
 
     # ------------------------------------------------------------------ set-up
     def _build(self):
-        from .checkpoint import mesh_fingerprint, text_hash
         from .crack import CrackMonitor
         from .field_plots import SnapshotProbe
         from .simulation import CoupledProblem
@@ -127,11 +126,7 @@ class CaseRun:
                                       *self.crack.columns)}
         self.levels = sorted(case.snapshots)
         self.stepping = case.time_stepping()
-        params_text = json.dumps(model.parameter_dict(), sort_keys=True, default=str)
-        self.fingerprint = {"case": case.name, "parameters": text_hash(params_text),
-                            "mesh": mesh_fingerprint(specimen.mesh),
-                            "stepping": repr(self.stepping), "version": _version(),
-                            **self.extra_fingerprint}
+        self.fingerprint = case_fingerprint(case, model, specimen, self.extra_fingerprint)
 
     # ------------------------------------------------------------------ after each step
     def after_step(self, sim, rec) -> str | None:
@@ -329,6 +324,18 @@ def _version() -> str:
     from . import __version__
 
     return __version__
+
+
+def case_fingerprint(case: Case, model, specimen, extra: dict | None = None) -> dict:
+    """What a checkpoint (or a finished case's record) must match to be continued (or
+    reused): the case name, the parameter set, the mesh (on any partition), the time
+    stepping, the package version, and ``extra`` entries. Collective (the mesh hash)."""
+    from .checkpoint import mesh_fingerprint, text_hash
+
+    params_text = json.dumps(model.parameter_dict(), sort_keys=True, default=str)
+    return {"case": case.name, "parameters": text_hash(params_text),
+            "mesh": mesh_fingerprint(specimen.mesh),
+            "stepping": repr(case.time_stepping()), "version": _version(), **(extra or {})}
 
 
 def run_case(case: Case, out: Path, comm=None, prefix: str = "study_", **options) -> CaseResult:

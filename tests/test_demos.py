@@ -243,6 +243,9 @@ def test_rate_selection_names_and_orders_the_rates():
     (["demo", "sent-rates", "--combine", "no/such/folder"], "no summary.json in no/such/folder"),
     (["demo", "plate-hole", "--combine", "x"], "sent-rates only"),
     (["demo", "plate-hole", "--linear-solver", "lu"], "--linear-solver 'lu' is unknown"),
+    (["demo", "plate-hole", "--resume", "--out", "no/such/folder"], "nothing to continue"),
+    (["demo", "plate-hole", "--checkpoint-minutes", "-1"], "must be >= 0"),
+    (["demo", "sent-rates", "--combine", "x", "--resume"], "--resume does not apply"),
 ])
 def test_demo_command_rejects_bad_rates(argv, message, capsys):
     from clot_fenicsx.cli import main

@@ -7,6 +7,12 @@ Each demo writes curves (CSV), fields (XDMF), figures (PNG), ``summary.json`` an
 The output folder is checked before anything runs: one that cannot be created or written is
 bad input (exit code 2). An existing folder is reused: files of the same names are replaced,
 others are left as they are.
+
+A demo that runs for hours can be stopped and continued: the running case writes a
+checkpoint every ``--checkpoint-minutes`` (default 20) and on SIGTERM/SIGINT (then the demo
+exits 128 + the signal's number), and ``--resume`` continues in the same folder: finished
+cases are read back, the stopped one continues from its checkpoint
+(:mod:`clot_fenicsx.studies.resume`; docs/run.md).
 """
 
 from __future__ import annotations
@@ -65,6 +71,14 @@ def register(subparsers) -> None:
                    "mumps_reuse keeps the LU factors as GMRES preconditioner while they pay: "
                    "15-19 %% less time per step at 200k DOFs, slower below 100k "
                    "(docs/performance.md)")
+    p.add_argument("--checkpoint-minutes", metavar="M", type=float, default=20.0,
+                   help="write a checkpoint of the running case every M minutes of wall time "
+                   "and on SIGTERM/SIGINT (default 20; 0: never), into "
+                   "DIR/cases/<case>/checkpoint/")
+    p.add_argument("--resume", action="store_true",
+                   help="continue a stopped run of this demo in --out: finished cases are "
+                   "read back, the stopped case continues from its checkpoint, the rest run "
+                   "(same demo options and number of ranks; docs/run.md)")
     p.add_argument("--verbose", "-v", action="store_true", help="log every time step")
     p.set_defaults(func=run)
 
@@ -79,23 +93,14 @@ def run(args) -> int:
     logging.basicConfig(level=logging.WARNING, format="[%(name)s] %(message)s", force=True)
     logging.getLogger("clot_fenicsx.studies").setLevel(level)
     logging.getLogger("clot_fenicsx.progress").setLevel(level)
-    from clot_fenicsx.studies.common import Study
-
-    # a progress line of the running case every 10 s (every step with -v), on rank 0
-    Study.progress = {"interval": 10.0, "every_step": bool(args.verbose)}
-    Study.separate = bool(args.to_separation)
-    if args.linear_solver is not None:
-        from clot_fenicsx.solver import LINEAR_SOLVERS
-
-        if args.linear_solver not in LINEAR_SOLVERS:
-            print(f"clot-fenicsx demo: --linear-solver {args.linear_solver!r} is unknown; "
-                  f"allowed: {', '.join(sorted(LINEAR_SOLVERS))}", file=sys.stderr)
-            return 2
-    Study.linear_solver = args.linear_solver
+    out = args.out or f"results/{args.name}"
+    error = _configure_studies(args, out)
+    if error:
+        print(f"clot-fenicsx demo: {error}", file=sys.stderr)
+        return 2
     sim_level = logging.INFO if args.verbose else logging.ERROR
     logging.getLogger("clot_fenicsx.simulation").setLevel(sim_level if comm.rank == 0
                                                           else logging.ERROR)
-    out = args.out or f"results/{args.name}"
     options = {}
     if args.rates is not None:
         from clot_fenicsx.studies.sent import select_rates
@@ -125,9 +130,18 @@ def run(args) -> int:
         prepare_output_dir_on_rank0(comm, out, overwrite=True, what="--out")
     except InputError as err:
         return report_input_error("demo", err, comm)
+    from clot_fenicsx.checkpoint import CheckpointError, Interrupted
+
     try:
         summary = run_demo(args.name, quick=args.quick, out=out, comm=comm,
                            plots=not args.no_plots, softening_control=not args.paper_law, **options)
+    except Interrupted as stop:
+        if comm.rank == 0:
+            print(f"clot-fenicsx demo: {stop} (clot-fenicsx demo {args.name} ... --out {out} "
+                  "--resume, with the same options)", file=sys.stderr, flush=True)
+        return 128 + stop.signum
+    except CheckpointError as err:
+        return report_input_error("demo", err, comm)
     except (ValueError, FileNotFoundError) as err:
         if "combine" not in options:
             raise
@@ -149,3 +163,46 @@ def run(args) -> int:
               "(their curves stop at the last accepted step; see report.md)", file=sys.stderr,
               flush=True)
     return 1 if failed else 0
+
+
+def _checkpoint_options(args, out) -> str | None:
+    """What is wrong with --checkpoint-minutes / --resume (None: nothing)."""
+    from clot_fenicsx.studies.resume import resumable_cases
+
+    if not args.checkpoint_minutes >= 0:
+        return (f"--checkpoint-minutes {args.checkpoint_minutes:g} must be >= 0 (minutes; 0: "
+                "no periodic checkpoints)")
+    if args.resume and args.combine is not None:
+        return "--resume does not apply to --combine (which runs no case)"
+    if args.resume and not resumable_cases(out):
+        return (f"--resume: {out} holds no finished or checkpointed case of a demo "
+                "(nothing to continue); run without --resume")
+    return None
+
+
+def _configure_studies(args, out) -> str | None:
+    """Set what every case of the demo shares (``Study``'s class attributes) from the
+    options; returns what is wrong with them (None: nothing)."""
+    from clot_fenicsx.studies.common import Study
+
+    if args.linear_solver is not None:
+        from clot_fenicsx.solver import LINEAR_SOLVERS
+
+        if args.linear_solver not in LINEAR_SOLVERS:
+            return (f"--linear-solver {args.linear_solver!r} is unknown; allowed: "
+                    f"{', '.join(sorted(LINEAR_SOLVERS))}")
+    error = _checkpoint_options(args, out)
+    if error:
+        return error
+    # a progress line of the running case every 10 s (every step with -v), on rank 0
+    Study.progress = {"interval": 10.0, "every_step": bool(args.verbose)}
+    Study.separate = bool(args.to_separation)
+    Study.linear_solver = args.linear_solver
+    Study.resume = bool(args.resume)
+    Study.checkpoint = None
+    if args.checkpoint_minutes > 0:
+        from clot_fenicsx.checkpoint import CheckpointPolicy
+
+        Study.checkpoint = CheckpointPolicy(every_steps=None,
+                                            every_minutes=args.checkpoint_minutes)
+    return None

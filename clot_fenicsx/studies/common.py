@@ -44,9 +44,10 @@ from ..cases import (
     model_parameters,
     softening_control_overrides,
 )
-from ..driver import _sanitize, run_case
+from ..driver import CaseRun, _sanitize, run_case
 from ..io import jsonable
 from ..postprocess import FieldSnapshot, peak
+from . import resume as demo_resume
 from .report import markdown_report
 
 __all__ = [
@@ -105,30 +106,36 @@ def load_results(folder) -> tuple[dict, list[CaseResult]]:
         raise FileNotFoundError(f"{path} does not exist: not the output folder of a finished "
                                 "demo (summary.json is written when the demo ends)")
     summary = json.loads(path.read_text())
-    results = []
-    for name, c in summary["cases"].items():
-        curve_path = folder / "curves" / f"{name}.csv"
-        if not curve_path.is_file():
-            raise FileNotFoundError(f"{curve_path} is missing (case {name} of {path})")
-        data = np.genfromtxt(curve_path, delimiter=",", names=True, ndmin=1)
-        curve = {k: np.atleast_1d(np.asarray(data[k], dtype=float)) for k in data.dtype.names}
-        snaps = sorted((folder / "snapshots").glob(f"{name}_[0-9]*_u*.npz"),
-                       key=lambda q: int(q.name[len(name) + 1:].split("_", 1)[0]))
-
-        def snapshot(suffix, name=name):
-            q = folder / "snapshots" / f"{name}_{suffix}.npz"
-            return FieldSnapshot.load(q) if q.is_file() else None
-
-        results.append(CaseResult(
-            name=name, label=c["label"], curve=curve,
-            peak=peak(curve["u"], curve["F"]) if len(curve["u"]) else None,
-            status=c["status"], failure=c.get("failure"), wall_time=c["wall_time_s"],
-            cpu_time=c["cpu_time_s"], steps=c["steps"], cells=c["cells"], dofs=c["dofs"],
-            h_min=c["h_min_mm"], h_max=c["h_max_mm"], params=c["parameters"],
-            meta={k: v for k, v in c.items() if k not in _SUMMARY_KEYS},
-            snapshots=[FieldSnapshot.load(q) for q in snaps],
-            peak_snapshot=snapshot("peak"), last_snapshot=snapshot("last")))
+    results = [read_case_result(folder, name, c, path) for name, c in summary["cases"].items()]
     return summary, results
+
+
+def read_case_result(folder, name: str, c: dict, source) -> CaseResult:
+    """The :class:`CaseResult` of case ``name`` of a demo folder from its summary entry
+    ``c`` (``CaseResult.summary()``), its curve and its snapshots (no mesh). ``source``
+    names the file ``c`` came from in the error of a missing curve."""
+    folder = Path(folder)
+    curve_path = folder / "curves" / f"{name}.csv"
+    if not curve_path.is_file():
+        raise FileNotFoundError(f"{curve_path} is missing (case {name} of {source})")
+    data = np.genfromtxt(curve_path, delimiter=",", names=True, ndmin=1)
+    curve = {k: np.atleast_1d(np.asarray(data[k], dtype=float)) for k in data.dtype.names}
+    snaps = sorted((folder / "snapshots").glob(f"{name}_[0-9]*_u*.npz"),
+                   key=lambda q: int(q.name[len(name) + 1:].split("_", 1)[0]))
+
+    def snapshot(suffix):
+        q = folder / "snapshots" / f"{name}_{suffix}.npz"
+        return FieldSnapshot.load(q) if q.is_file() else None
+
+    return CaseResult(
+        name=name, label=c["label"], curve=curve,
+        peak=peak(curve["u"], curve["F"]) if len(curve["u"]) else None,
+        status=c["status"], failure=c.get("failure"), wall_time=c["wall_time_s"],
+        cpu_time=c["cpu_time_s"], steps=c["steps"], cells=c["cells"], dofs=c["dofs"],
+        h_min=c["h_min_mm"], h_max=c["h_max_mm"], params=c["parameters"],
+        meta={k: v for k, v in c.items() if k not in _SUMMARY_KEYS},
+        snapshots=[FieldSnapshot.load(q) for q in snaps],
+        peak_snapshot=snapshot("peak"), last_snapshot=snapshot("last"))
 
 
 # --------------------------------------------------------------------------- figures
@@ -199,7 +206,10 @@ class Study:
     """Output folder, figures, claims, summary.json and report.md of one demo."""
 
     def __init__(self, name: str, title: str, out, quick: bool, comm=None,
-                 figures_paper: str = "", softening_control: bool = True):
+                 figures_paper: str = "", softening_control: bool = True,
+                 resume: bool | None = None):
+        if resume is not None:  # else the class's (set by the demo command)
+            self.resume = bool(resume)
         self.name = name
         self.title = title
         self.out = Path(out)
@@ -218,9 +228,14 @@ class Study:
         from ..metadata import run_metadata
 
         self.metadata = run_metadata(self.comm)
+        #: wall and CPU seconds of the work of earlier launches kept by a resumed study
+        #: (finished cases read back, the checkpointed part of a continued case)
+        self.earlier = [0.0, 0.0]
         if self.comm.rank == 0:
             for sub in ("curves", "figures", "snapshots", "cases"):
                 (self.out / sub).mkdir(parents=True, exist_ok=True)
+            if not self.resume:
+                demo_resume.clear_earlier_run(self.out)
         self.comm.barrier()
 
     @property
@@ -236,6 +251,12 @@ class Study:
     #: the linear solver of every case (a name of ``solver.LINEAR_SOLVERS``; the demo
     #: command's ``--linear-solver``); None: each case's own (MUMPS)
     linear_solver: str | None = None
+    #: when each case writes checkpoints (a ``CheckpointPolicy``; None: never): the demo
+    #: command's ``--checkpoint-minutes``
+    checkpoint = None
+    #: continue a stopped run of this demo in the same folder (``clot_fenicsx.studies.resume``;
+    #: the demo command's ``--resume``)
+    resume: bool = False
 
     def prepare(self, case: Case) -> Case:
         """``case`` as this study runs it: to separation (``separate``) and with the
@@ -248,11 +269,29 @@ class Study:
         return case
 
     def run(self, case: Case) -> CaseResult:
+        """Run ``case`` (as :meth:`prepare` makes it), or, resumed, read it back if it had
+        finished or continue it from its checkpoint; writes its record."""
         case = self.prepare(case)
+        extra = demo_resume.run_fingerprint(self.name, self.quick, case)
+        if self.resume:
+            done = demo_resume.finished_result(case, self.out, self.comm, extra)
+            if done is not None:
+                self.earlier[0] += done.wall_time
+                self.earlier[1] += done.cpu_time
+                self.results.append(done)
+                return done
         header = dict(self.metadata, demo=self.name, case=case.name,
                       parameters=json.dumps(case.model().parameter_dict()))
-        r = run_case(case, self.out, self.comm, prefix=f"{_sanitize(self.name)}_",
-                     metadata=header, progress=self.progress)
+        runner = CaseRun(case, self.out, self.comm, f"{_sanitize(self.name)}_",
+                         metadata=header, progress=self.progress, checkpoint=self.checkpoint,
+                         resume=self.resume and demo_resume.has_checkpoint(self.out, case.name),
+                         fingerprint=extra)
+        r = runner.run()
+        self.earlier[0] += runner.elapsed[0]
+        self.earlier[1] += runner.elapsed[1]
+        if self.rank0:
+            demo_resume.write_record(self.out, r, runner.fingerprint)
+        self.comm.barrier()
         self.results.append(r)
         return r
 
@@ -311,8 +350,11 @@ class Study:
             "quick": self.quick,
             "ranks": self.comm.size,
             "softening_control": self.softening_control,
-            "wall_time_s": round(wall + sum(x["wall_time_s"] for x in self.sources), 1),
-            "cpu_time_s": round(cpu + sum(x["cpu_time_s"] for x in self.sources), 1),
+            "wall_time_s": round(wall + self.earlier[0]
+                                 + sum(x["wall_time_s"] for x in self.sources), 1),
+            "cpu_time_s": round(cpu + self.earlier[1]
+                                + sum(x["cpu_time_s"] for x in self.sources), 1),
+            "resumed": self.resume,
             "cases": {r.name: r.summary() for r in self.results},
             "results": self.numbers,
             "metadata": self.metadata,
