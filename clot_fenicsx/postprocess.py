@@ -44,6 +44,7 @@ __all__ = [
     "band_region",
     "crack_angle",
     "peak",
+    "refined_peak",
 ]
 
 
@@ -96,6 +97,26 @@ def peak(displacement, force, min_drop: float = 0.002) -> Peak:
     return Peak(force=float(f[i]), displacement=float(u[i]), index=i,
                 passed=bool(i < last and drop >= min_drop), drop=float(drop),
                 last_displacement=float(u[last]))
+
+
+def refined_peak(displacement, force) -> tuple[float, float]:
+    """(displacement, |force|) of the maximum of |force| resolved finer than the load steps:
+    the vertex of the parabola through the discrete maximum and its two neighbours (any
+    spacing). The discrete maximum where it is the first or last point, or where the three
+    points do not bend down."""
+    u = np.asarray(displacement, dtype=float).ravel()
+    a = np.abs(np.asarray(force, dtype=float).ravel())
+    pk = peak(u, a)
+    i = pk.index
+    if i == 0 or i >= len(u) - 1 or not np.all(np.isfinite(a[i - 1:i + 2])):
+        return pk.displacement, abs(pk.force)
+    x, y = u[i - 1:i + 2], a[i - 1:i + 2]
+    c2, c1, c0 = np.polyfit(x - x[1], y, 2)
+    if not c2 < 0:
+        return pk.displacement, abs(pk.force)
+    s = -c1 / (2.0 * c2)
+    s = float(np.clip(s, x[0] - x[1], x[2] - x[1]))
+    return float(x[1] + s), float(c0 + c1 * s + c2 * s * s)
 
 
 # --------------------------------------------------------------------------- fields

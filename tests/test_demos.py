@@ -316,8 +316,13 @@ def test_combining_finished_rate_runs(mpi_tmp_path):
     s = sent.run_rates(quick=True, out=out, combine=[a, b], plots=False)
     res = s["results"]
     assert res["rates_mm_per_s"] == pytest.approx([1 / 3, 1 / 40, 1 / 200])
-    assert res["critical_displacement_mm"] == pytest.approx([10.0, 12.0, 11.0])
-    assert res["peak_force_N"] == pytest.approx([0.19, 0.18, 0.17])
+    assert res["critical_displacement_step_mm"] == pytest.approx([10.0, 12.0, 11.0])
+    assert res["peak_force_step_N"] == pytest.approx([0.19, 0.18, 0.17])
+    # the maximum between the steps (parabola through the kink: within the steps around it)
+    uc, fmax = np.array(res["critical_displacement_mm"]), np.array(res["peak_force_N"])
+    for c, step in zip(uc, (10.0, 12.0, 11.0)):  # between the neighbours of the kink
+        assert step - (step - 0.5) / 7 < c < step + 0.25
+    assert np.all(fmax >= [0.19, 0.18, 0.17]) and np.all(fmax < [0.195, 0.185, 0.175])
     def holds(start):
         (c,) = [c for c in s["claims"] if c["paper"].startswith(start)]
         return c["holds"]

@@ -3,7 +3,9 @@ data with known answers, and the gathering of fields to rank 0
 (``clot_fenicsx.field_plots.SnapshotProbe``) on 1 and 2 ranks.
 
 * peak force / critical displacement of a curve with an interior maximum, of a monotonic
-  curve (maximum not passed), of a negative (compressive or shear) force;
+  curve (maximum not passed), of a negative (compressive or shear) force; the maximum
+  between the load steps: exact on a parabola sampled unevenly, within 5 % of the step on
+  u exp(-u/4), the discrete maximum at an end;
 * band width of a Gaussian damage band exp(-(y/s)^2) on a structured mesh: the profile across
   the band and the region d > 0.5 d_max (area / length) give the full width at half maximum
   2 s sqrt(ln 2) to within a cell;
@@ -30,6 +32,7 @@ from clot_fenicsx.postprocess import (
     band_region,
     crack_angle,
     peak,
+    refined_peak,
 )
 
 
@@ -62,6 +65,23 @@ def test_peak_of_a_negative_force_and_nan():
     pk = peak(u, f)
     assert pk.force == pytest.approx(-1.0) and pk.displacement == pytest.approx(2.0)
     assert pk.passed
+
+
+def test_refined_peak_between_the_steps():
+    u = np.array([0.0, 0.5, 1.1, 1.4, 2.0, 2.75, 3.0])  # uneven steps
+    f = 0.2 - 0.03 * (u - 1.23) ** 2
+    uc, fmax = refined_peak(u, f)
+    assert uc == pytest.approx(1.23, abs=1e-12) and fmax == pytest.approx(0.2, abs=1e-14)
+    uc, fmax = refined_peak(u, -f)  # a negative force: the magnitude
+    assert uc == pytest.approx(1.23, abs=1e-12) and fmax == pytest.approx(0.2, abs=1e-14)
+    u = np.arange(0.0, 10.0, 0.5) + 0.1  # steps of 0.5 missing the maximum at u = 4
+    uc, fmax = refined_peak(u, u * np.exp(-u / 4.0))
+    assert abs(uc - 4.0) < 0.025 and fmax == pytest.approx(4.0 * math.exp(-1.0), rel=2e-4)
+    assert fmax >= abs(peak(u, u * np.exp(-u / 4.0)).force)
+    assert abs(peak(u, u * np.exp(-u / 4.0)).displacement - 4.0) == pytest.approx(0.1)
+    # the maximum at the last point (not passed): no parabola
+    u = np.linspace(0.0, 2.0, 11)
+    assert refined_peak(u, 3.0 * u) == (2.0, 6.0)
 
 
 def test_peak_rejects_bad_input():

@@ -1,20 +1,22 @@
 r"""Single-edge cracked specimen loaded by rigid pins: fibrin content (paper Sec. 4.2,
 Figs. 14-18) and loading rate (Sec. 4.3, Figs. 19-22).
 
-Specimen ``meshes.single_edge_crack`` (20 x 50 mm, 5 mm U-notch at mid height, two pin holes
-of radius 2.5 mm 35 mm apart; all assumed, the figure is missing), plane strain, thickness
-6.5 mm. The specimen is held only by two rigid frictionless pins that fill the holes
-(``clot_fenicsx.contact.RigidPin``, penalty contact): the fixture pin is fixed, the load pin
-moves in +y at the loading rate. No Dirichlet condition; all faces impermeable (no drainage
-condition is stated: the Abaqus default, zero flux). The force is the y force of the load pin
-on the specimen (N, times 6.5 mm); the displacement is the load-pin travel u_y.
+Specimen ``meshes.single_edge_crack`` (20 x 60 mm, a = 12 mm U-notch at mid height, two pin
+holes of radius 4.5 mm at y = +-20 mm; all assumed, the figure is missing: meshes/README.md),
+plane strain, thickness 6.5 mm. The specimen is held only by two rigid frictionless pins that
+fill the holes (``clot_fenicsx.contact.RigidPin``, penalty contact): the fixture pin is fixed,
+the load pin moves in +y at the loading rate. No Dirichlet condition; all faces impermeable
+(no drainage condition is stated: the Abaqus default, zero flux). The force is the y force of
+the load pin on the specimen (N, times 6.5 mm); the displacement is the load-pin travel u_y.
 
 * ``sent-fibrin``: n^fib = 0.643, 0.35, 0.15 (presets high, middle, low) at 10 mm/min =
-  1/6 mm/s, up to u_y = 24 mm; fields of the low-fibrin specimen at u_y = 3.33, 10, 15, 20,
-  24 mm (damage, pore pressure, fluid fraction, fluid velocity: Figs. 15-18). The low-fibrin
-  specimen, whose crack Fig. 15 follows, is loaded to complete separation (damage-increment
-  limit 0.1 per step, twelve cut-backs; docs/fracture.md); the other two stop 2 % after
-  their maximum force (``stop_drop``).
+  1/6 mm/s; fields of the low-fibrin specimen at u_y = 3.33, 10, 15, 20, 24 mm (damage, pore
+  pressure, fluid fraction, fluid velocity: Figs. 15-18; ``--quick``: 3.33, 10, 15, 20 mm).
+  The low-fibrin specimen, whose crack Fig. 15 follows, is loaded to complete separation
+  (damage-increment limit 0.1 per step, twelve cut-backs; docs/fracture.md), and at the
+  paper's resolution the two others too; with ``--quick`` they stop 2 % after their maximum
+  force (``stop_drop``). The statements measured are those of
+  :mod:`clot_fenicsx.studies.sent_claims`.
 * ``sent-rates``: middle fibrin at 1/3, 1/6, 1/20, 1/40, 1/80, 1/200 mm/s; maximum force and
   critical displacement u_c (displacement at the maximum force) against the rate (Fig. 19);
   pore pressure, fluid fraction and velocity at u_c (Figs. 20-22). Each rate stops once the
@@ -37,7 +39,7 @@ import math
 import numpy as np
 
 from ..crack import PAPER_DIFFUSIVITY
-from ..postprocess import crack_angle
+from ..postprocess import refined_peak
 from .common import (
     Case,
     CaseSetup,
@@ -47,6 +49,8 @@ from .common import (
     plot_curves,
     to_separation,
 )
+from .sent_claims import fibrin_claims
+from .sent_measures import crack_measures, pin_window
 
 RATE_10_MM_PER_MIN = 10.0 / 60.0  # mm/s
 FIBRIN = (("high", 0.643), ("middle", 0.35), ("low", 0.15))
@@ -63,10 +67,15 @@ RESIDUAL_RATIO = 0.1
 FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 40.0, "du": 0.25, "growth": 1.5,
         "stagger_tol": 1e-7,
         "du_max": 0.5, "stop_drop": None, "every": 10, "levels": LEVELS,
-        "rates_u_end": 40.0, "rates_stop_drop": 0.02, "max_cutbacks": 6, "petsc": None}
+        "rates_u_end": 40.0, "rates_stop_drop": 0.02, "max_cutbacks": 6,
+        # 8 Newton iterations before a cut-back, as --quick: after the crack has started
+        # (high fibrin, u_y = 8.4-8.9 mm) every other step fails after the solver's default
+        # 25 iterations and costs 37-46 s, three accepted steps (48 % of the time of steps
+        # 26-37); docs/performance.md
+        "petsc": {"snes_max_it": 8}}
 QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1.0},
          "cd": 0.64, "u_end": 35.0, "du": 0.25, "growth": 1.5, "stagger_tol": 1e-5,
-         "du_max": 1.5, "stop_drop": 0.02, "every": 4, "levels": (3.33, 10.0),
+         "du_max": 1.5, "stop_drop": 0.02, "every": 4, "levels": (3.33, 10.0, 15.0, 20.0),
          "rates_u_end": 35.0, "rates_stop_drop": 0.02, "max_cutbacks": 4,
          # 8 Newton iterations before a cut-back: on the low-fibrin run to separation the
          # post-peak solves that need more rarely converge, and with 15 the failed
@@ -163,55 +172,6 @@ def _case(name, label, preset_name, rate, cfg, u_end, stop_drop, levels):
                       "l_mm": length_scale(params.cd0_over_beta)})
 
 
-def _crack(result, snapshot=None):
-    s = snapshot or result.peak_snapshot or result.last_snapshot
-    d = result.specimen.dimensions
-    if s is None:
-        return {}
-    # cells within 10 mm of the tip: the ligament ahead of it, not the pin-bearing zones
-    c = crack_angle(s, d.crack_tip, (1.0, 0.0), threshold=0.5, max_distance=10.0)
-    return {"snapshot": s.label, "crack_angle_deg": c.angle, "damage_extent_mm": c.extent,
-            "damaged_area_mm2": c.area}
-
-
-def damage_location(result, snapshot) -> dict:
-    """Where the damage is largest: overall, near the notch tip (3 mm) and near the pin holes
-    (within one pin diameter of a hole centre)."""
-    d = result.specimen.dimensions
-    c = snapshot.centroids()
-    v = snapshot.cell_values("damage")
-    near_tip = np.hypot(c[:, 0] - d.crack_tip[0], c[:, 1] - d.crack_tip[1]) < 3.0
-    near_pins = np.zeros(len(c), dtype=bool)
-    for centre in (d.load_hole_centre, d.fixture_hole_centre):
-        near_pins |= np.hypot(c[:, 0] - centre[0], c[:, 1] - centre[1]) < 3.0 * d.pin_radius
-    i = int(np.argmax(v))
-    return {"snapshot": snapshot.label, "d_max": float(v[i]), "x": float(c[i, 0]),
-            "y": float(c[i, 1]), "d_notch": float(v[near_tip].max(initial=0.0)),
-            "d_grips": float(v[near_pins].max(initial=0.0))}
-
-
-def fluid_at_tip(result, snapshot, radius: float = 1.0) -> dict:
-    """Largest fluid fraction within ``radius`` of the notch tip, and its excess over the
-    specimen's median (the uniform initial value is 1 - n_0S)."""
-    d = result.specimen.dimensions
-    c = snapshot.centroids()
-    n_f = snapshot.cell_values("fluid_fraction")
-    near = np.hypot(c[:, 0] - d.crack_tip[0], c[:, 1] - d.crack_tip[1]) < radius
-    top = float(n_f[near].max()) if near.any() else float("nan")
-    return {"snapshot": snapshot.label, "tip_max": top, "median": float(np.median(n_f)),
-            "excess": top - float(np.median(n_f))}
-
-
-def _pin_window(snapshot, result, half=6.0):
-    """A window around the (deformed) notch tip of a snapshot."""
-    d = result.specimen.dimensions
-    tip = np.asarray(d.crack_tip)
-    if "u" in snapshot.point_data:
-        i = int(np.argmin(np.linalg.norm(snapshot.points - tip, axis=1)))
-        tip = tip + snapshot.point_data["u"][i]
-    return (tip[0] - 4.0, tip[0] + 2 * half - 4.0, tip[1] - half, tip[1] + half)
-
-
 # --------------------------------------------------------------------------- fibrin
 
 def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
@@ -239,110 +199,13 @@ def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
         "peak_force_N": fmax,
         "critical_displacement_mm": uc,
         "peak_passed": [r.peak.passed for r in order],
-        "crack": {r.name: _crack(r) for r in order},
+        "crack": {r.name: crack_measures(r) for r in order},
     })
-    passed = all(r.peak.passed for r in order)
-    note = "" if passed else "a maximum that was not passed is the last converged point"
-    study.claim("Fig. 14", "a clot with a higher fibrin content has a larger reaction force "
-                "(strength) ...", "peak forces " + ", ".join(
-                    f"{f:.4g}" for f in fmax) + " N for n_fib = 0.643, 0.35, 0.15",
-                bool(fmax[0] > fmax[1] > fmax[2]), note)
-    study.claim("Fig. 14", "... and a larger critical stretch",
-                "u_c " + ", ".join(f"{u:.3g}" for u in uc) + " mm",
-                bool(uc[0] > uc[1] > uc[2]), note)
-    if len(cfg["separated"]) > 1:
-        _all_separate_claim(study, [results[n] for n in cfg["separated"]])
+    fibrin_claims(study, cfg, results)
     low = results["low"]
-    _low_fibrin_claims(study, low)
     if plots and study.rank0:
         _fibrin_figures(study, order, low)
     return study.write()
-
-
-def _low_fibrin_claims(study, low):
-    """Figs. 15-18 on the low-fibrin case: damage onset, where the crack starts and runs,
-    separation, fluid at the tip."""
-    # the paper: no damage at 3.33 mm, damage at the tip and crack growth from 10 mm on
-    if low.snapshots:
-        s0 = low.snapshots[0]
-        d0 = float(s0.cell_data["damage"].max())
-        study.claim("Fig. 15a", "at u_y = 3.33 mm the notch opens but no damage has initiated",
-                    f"max d = {d0:.3g} at {s0.label}", bool(d0 < 0.01))
-    if len(low.snapshots) > 1:
-        s1 = low.snapshots[1]
-        c1 = _crack(low, s1)
-        w1 = damage_location(low, s1)
-        study.claim("Fig. 15b", "damage initiates and accumulates at the crack tip by "
-                    "u_y = 10 mm, then the crack propagates (Figs. 15b-e)",
-                    f"at {s1.label}: max d within 3 mm of the notch tip {w1['d_notch']:.3g} "
-                    f"(overall {w1['d_max']:.3g}); the region d > 0.5 d_max within 10 mm of the "
-                    f"tip reaches {c1.get('damage_extent_mm', 0):.2g} mm ahead of it",
-                    bool(w1["d_notch"] > 0.01),
-                    "crack propagation needs post-peak steps" if not low.peak.passed else "")
-    where = damage_location(low, low.peak_snapshot or low.last_snapshot)
-    study.numbers["low_damage_location"] = where
-    study.claim("Figs. 15b-e", "damage initiates at the crack (notch) tip and the crack "
-                "propagates from there across the ligament",
-                f"at {where['snapshot']}: max d = {where['d_max']:.3g} at ({where['x']:.1f}, "
-                f"{where['y']:.1f}) mm; max d within 3 mm of the notch tip "
-                f"{where['d_notch']:.3g}, within one pin diameter of a pin hole "
-                f"{where['d_grips']:.3g}", bool(where["d_notch"] >= where["d_grips"]),
-                "with the assumed grip geometry the pin-bearing zones damage first"
-                if where["d_notch"] < where["d_grips"] else "")
-    _separation_claim(study, low)
-    series = list(low.snapshots) + [low.peak_snapshot or low.last_snapshot]
-    tip_excess = [fluid_at_tip(low, s) for s in series]
-    study.numbers["low_fluid_fraction_at_tip"] = tip_excess
-    study.claim("Fig. 18", "fluid flows to the crack tip: the fluid fraction there becomes higher "
-                "than in the rest of the specimen, more so with further stretch",
-                "max n^F within 1 mm of the notch tip minus the median n^F: " + ", ".join(
-                    f"{t['excess']:.3g} ({t['snapshot']})" for t in tip_excess),
-                bool(tip_excess[-1]["excess"] > 0
-                     and all(b["excess"] >= a["excess"] for a, b in zip(tip_excess,
-                                                                         tip_excess[1:]))))
-    study.numbers["low_levels"] = [s.displacement for s in low.snapshots]
-    study.numbers["low_max_pore_pressure_kPa"] = [float(1e3 * s.point_data["p"].max())
-                                                  for s in low.snapshots]
-    study.numbers["low_max_fluid_fraction"] = [float(s.cell_data["fluid_fraction"].max())
-                                               for s in low.snapshots]
-
-
-def _separation_claim(study, low):
-    """Figs. 15c-e on the low-fibrin case run to separation: where the crack started, how
-    far it ran, whether the specimen separated, and the grips' damage at the end."""
-    end = low.last_snapshot or low.peak_snapshot
-    where_end = damage_location(low, end) if end is not None else {}
-    study.numbers["low_damage_location_end"] = where_end
-    sm = low.summary()
-    crack = {k: sm.get(k) for k in ("separated", "initiation_site", "initiation_point",
-                                    "initiation_displacement", "crack_length_mm",
-                                    "crack_speed_mm_s", "transport_length_mm",
-                                    "force_end_over_max")}
-    study.numbers["low_crack"] = crack
-    ligament = low.specimen.dimensions.ligament
-    study.claim("Figs. 15c-e", "the crack propagates from the notch tip across the ligament "
-                "until the specimen is separated",
-                f"{low.status} at u_y = {low.curve['u'][-1]:.3g} mm (force "
-                f"{100 * (crack['force_end_over_max'] or 0):.3f} % of its maximum); crack from "
-                f"the {crack['initiation_site']} (initiated at u_y = "
-                f"{crack['initiation_displacement'] or float('nan'):.3g} mm), "
-                f"{crack['crack_length_mm'] or 0:.3g} mm long (ligament {ligament:g} mm); "
-                f"largest damage at the grips {where_end.get('d_grips', float('nan')):.3g} "
-                f"against {where_end.get('d_notch', float('nan')):.3g} at the notch",
-                bool(crack["separated"] and crack["initiation_site"] == "notch"),
-                "" if crack["separated"] else f"stopped: {low.status}")
-
-
-def _all_separate_claim(study, runs):
-    """Fig. 14 compares with fracture tests, which end with the specimen in two: every case
-    run to separation must separate with its crack from the notch."""
-    rows = [(r, r.summary()) for r in runs]
-    study.claim("Fig. 14", "fracture tests of single-edge crack specimens of the three "
-                "compositions (the specimens fail completely)",
-                "; ".join(f"{r.name}: {r.status} at u_y = {r.curve['u'][-1]:.4g} mm, crack "
-                          f"from the {sm.get('initiation_site')}" for r, sm in rows),
-                all(bool(sm.get("separated")) and sm.get("initiation_site") == "notch"
-                    for _, sm in rows))
 
 
 def _fibrin_figures(study, order, low):
@@ -360,7 +223,7 @@ def _fibrin_figures(study, order, low):
         plot_field(snaps, name, study.figure(f"{fig}_{name}_low.png",
                                              f"{fig.replace('fig', 'Fig. ')}: {what}, low fibrin"),
                    titles=titles, deformed=True)
-        w = _pin_window(snaps[-1], low)
+        w = pin_window(snaps[-1], low)
         plot_field(snaps, name, study.figure(f"{fig}_{name}_low_tip.png",
                                              f"{what} near the notch tip (undeformed)"),
                    titles=titles, deformed=False,
@@ -370,7 +233,7 @@ def _fibrin_figures(study, order, low):
                                                  f"Fig. 17a: fluid velocity, {s.label}"))
     plot_vectors(s, study.figure("fig17b_velocity_tip_low.png",
                                  f"Fig. 17b: fluid velocity at the notch tip, {s.label}"),
-                 window=_pin_window(s, low, 3.0), title=s.label)
+                 window=pin_window(s, low, 3.0), title=s.label)
 
 
 # --------------------------------------------------------------------------- rates
@@ -405,11 +268,15 @@ def run_rates(quick: bool = False, out="results/sent-rates", comm=None, plots: b
                                            "middle", rate, cfg, cfg["rates_u_end"],
                                            cfg["rates_stop_drop"], ())))
     rr = np.array([r for r, _ in rates])
-    fmax = np.array([r.peak.force for r in results])
-    uc = np.array([r.peak.displacement for r in results])
+    # the maximum resolved finer than the load increment: the parabola through the discrete
+    # maximum and its neighbours (the claims use it; the discrete values are kept beside)
+    fitted = np.array([refined_peak(r.curve["u"], r.curve["F"]) for r in results])
+    uc, fmax = fitted[:, 0], fitted[:, 1]
     study.numbers.update({
         "rates_mm_per_s": rr.tolist(), "peak_force_N": fmax.tolist(),
         "critical_displacement_mm": uc.tolist(),
+        "peak_force_step_N": [r.peak.force for r in results],
+        "critical_displacement_step_mm": [r.peak.displacement for r in results],
         "peak_passed": [r.peak.passed for r in results],
     })
     # the paper's two stages: as the rate falls from 1/3 to 1/40 mm/s, u_c and F_max rise
@@ -425,7 +292,8 @@ def run_rates(quick: bool = False, out="results/sent-rates", comm=None, plots: b
     names = ", ".join(t for _, t in rates)
     study.claim("Fig. 19b", "two stages: the critical displacement u_c increases as the rate "
                 "falls from 1/3 to 1/40 mm/s (stage I) and decreases below 1/40 mm/s (stage II)",
-                "u_c " + ", ".join(f"{u:.3g}" for u in uc) + f" mm for rates {names} mm/s; "
+                "u_c " + ", ".join(f"{u:.4g}" for u in uc) + f" mm for rates {names} mm/s "
+                "(parabola through the largest force and its neighbours); "
                 f"largest at {rates[k][1]} mm/s",
                 bool(0 < k < len(rr) - 1 and math.isclose(rr[k], 1 / 40)) if testable
                 else None, note)
