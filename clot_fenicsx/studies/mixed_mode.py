@@ -9,9 +9,10 @@ drainage condition is stated). Two reactions on ``top`` (N, times 6.5 mm): the s
 F_x (the time loop's reaction) and the tensile force F_y (``CoupledProblem.reaction_of``).
 
 * ``mixed-mode``: u_y/u_x = 0.5, 0.75, 1.0; tensile force vs u_y and shear force vs u_x
-  (Fig. 24), damage (Figs. 25, 26) and void ratio (Fig. 27) contours, crack deflection angle
-  from the damage field ahead of each notch tip (``postprocess.crack_angle``: least-squares
-  line through the tip of the cells with d > 0.5 d_max, counter-clockwise from the notch
+  (Fig. 24); and pure tension (u_x = 0, u_y = t/6 mm), whose crack runs along x (Fig. 25);
+  damage (Figs. 25, 26) and void ratio (Fig. 27) contours, crack deflection angle from the
+  damage field ahead of each notch tip (``postprocess.crack_angle``: least-squares line
+  through the tip of the cells with d > 0.5 d_max, counter-clockwise from the notch
   direction; by the point symmetry of the specimen both cracks deflect alike);
 * ``regularization``: u_y/u_x = 0.5 with c_d = c_d0 t(d~) (evolving, the paper's model) and
   c_d = c_d0 (constant, "conventional"); width and area of the damage band ahead of the left
@@ -33,6 +34,8 @@ from .common import Case, CaseSetup, Study, length_scale, model_parameters, plot
 
 SHEAR_RATE = 1.0 / 6.0  # mm/s (Sec. 4.4)
 RATIOS = (0.5, 0.75, 1.0)
+#: the ratio of Fig. 25's pure-tension case: u_x = 0, u_y = t/6 mm (its crack runs along x)
+TENSION = math.inf
 #: the softening control of this specimen (docs/fracture.md, "The double-edge specimen" and
 #: "The nonlocal equation in broken elements"): points start to break at f = 2 f_res = 0.06
 #: (d >= 0.94 d_cri) instead of 0.006, into a residual solid of r_res f_res = 0.0009 of the
@@ -66,11 +69,15 @@ def _specimen(cfg):
 
 
 def _setup_for(ratio: float):
+    """Bottom fixed; top: u_x = t/6 mm and u_y = ratio u_x, or (``TENSION``) u_x = 0 and
+    u_y = t/6 mm, then the tensile force is the time loop's reaction."""
+    tension = math.isinf(ratio)
+
     def setup(specimen, model):
         from ..boundary import Displacement
 
         def u_y(problem, t):
-            return ratio * SHEAR_RATE * t
+            return (1.0 if tension else ratio) * SHEAR_RATE * t
 
         d = specimen.dimensions
 
@@ -81,9 +88,9 @@ def _setup_for(ratio: float):
 
         return CaseSetup(
             conditions=[Displacement("bottom", 0), Displacement("bottom", 1),
-                        Displacement("top", 0, rate=SHEAR_RATE),
-                        Displacement("top", 1, rate=ratio * SHEAR_RATE)],
-            reaction=("top", 0),
+                        Displacement("top", 0, rate=0.0 if tension else SHEAR_RATE),
+                        Displacement("top", 1, rate=SHEAR_RATE * (1.0 if tension else ratio))],
+            reaction=("top", 1) if tension else ("top", 0),
             probes={"F_y": ("top", 1), "u_y": u_y},
             # separated: the shear force below 5 % of its maximum and a broken band from
             # one notch tip to the other (docs/fracture.md "Measures")
@@ -108,7 +115,8 @@ def _case(name, label, ratio, cfg, evolving=True, levels=(), initial=False):
                 snapshot_initial=initial,
                 every=cfg["every"], max_cutbacks=cfg["max_cutbacks"],
                 petsc_options=cfg["petsc"],
-                meta={"ratio_uy_ux": ratio, "evolving_regularization": evolving,
+                meta={"ratio_uy_ux": None if math.isinf(ratio) else ratio,
+                      "pure_tension": math.isinf(ratio), "evolving_regularization": evolving,
                       "cd0_over_beta_mm2": params.cd0_over_beta,
                       "l_mm": length_scale(params.cd0_over_beta)})
 
@@ -163,12 +171,17 @@ def run_mixed_mode(quick: bool = False, out="results/mixed-mode", comm=None,
         results.append(study.run(_case(f"ratio_{ratio:g}", f"u_y/u_x = {ratio:g}", ratio, cfg,
                                        levels=levels if ratio == 0.75 else (),
                                        initial=ratio == 0.75)))
+    tension = study.run(_case("tension", "pure tension (u_x = 0)", TENSION, cfg))
     tens = [_tensile_peak(r) for r in results]
     shear = [r.peak for r in results]
     angles = [crack_angles(r, r.peak_snapshot or r.last_snapshot) for r in results]
     last_angles = [crack_angles(r, r.last_snapshot) for r in results]
+    tension_angle = crack_angles(tension, tension.peak_snapshot or tension.last_snapshot)
     study.numbers.update({
         "ratios": list(RATIOS),
+        "tension_peak_force_N": tension.peak.force,
+        "tension_critical_displacement_mm": tension.peak.displacement,
+        "tension_crack_angle_at_peak": tension_angle,
         "tensile_peak_force_N": [p.force for p in tens],
         "tensile_critical_displacement_mm": [p.displacement for p in tens],
         "shear_peak_force_N": [p.force for p in shear],
@@ -191,16 +204,25 @@ def run_mixed_mode(quick: bool = False, out="results/mixed-mode", comm=None,
     study.claim("Fig. 24b", "the shear strength shows the opposite trend (decreases with "
                 "u_y/u_x)", "max |F_x| " + ", ".join(f"{f:.4g}" for f in fx) + " N",
                 bool(np.all(np.diff(fx) < 0)), note)
-    mean = [a["mean_deg"] for a in angles]
+    mean = [a["mean_deg"] for a in angles] + [tension_angle["mean_deg"]]
     ok = all(math.isfinite(a) for a in mean)
     study.claim("Fig. 25", "the crack deviates from the x axis; most for u_y/u_x = 0.5, the "
-                "deviation angle reduces as u_y/u_x increases",
-                "deflection (mean of both cracks, at the maximum force) " + ", ".join(
-                    f"{a:.1f}°" for a in mean) + " for u_y/u_x = 0.5, 0.75, 1",
-                bool(np.all(np.diff(np.abs(mean)) < 0)) if ok else None,
+                "deviation angle reduces as u_y/u_x increases; in pure tension the crack runs "
+                "along x", "deflection (mean of both cracks, at the maximum force) " + ", ".join(
+                    f"{a:.1f}°" for a in mean) + " for u_y/u_x = 0.5, 0.75, 1 and pure tension",
+                bool(np.all(np.diff(np.abs(mean)) < 0) and abs(mean[-1]) < 5.0) if ok else None,
                 "angle of the damage zone ahead of the tip; pre-peak this is the process "
                 "zone, not yet a propagated crack" if not all(p.passed for p in shear) else "")
     r75 = results[1]
+    _evolution_claims(study, r75)
+    if plots and study.rank0:
+        _mixed_figures(study, results, r75, tension)
+    return study.write()
+
+
+def _evolution_claims(study, r75):
+    """Figs. 26-27 on u_y/u_x = 0.75: damage, then a crack, at the tips; the void ratio
+    grows there."""
     series = [s for s in r75.snapshots]
     if series:
         dm = [float(s.cell_data["damage"].max()) for s in series]
@@ -225,12 +247,9 @@ def run_mixed_mode(quick: bool = False, out="results/mixed-mode", comm=None,
                         f"{b:.3g}" for _, b, _ in vr) + "; its maximum lies " + ", ".join(
                         f"{c:.2g}" for _, _, c in vr) + " mm from a notch tip",
                     bool(vr[-1][1] > vr[0][1] and vr[-1][2] < 2.0))
-    if plots and study.rank0:
-        _mixed_figures(study, results, r75)
-    return study.write()
 
 
-def _mixed_figures(study, results, r75):
+def _mixed_figures(study, results, r75, tension):
     from ..field_plots import plot_field
     from .common import _pyplot
 
@@ -243,16 +262,17 @@ def _mixed_figures(study, results, r75):
     fig.savefig(study.figure("fig24_force_displacement.png",
                              "Fig. 24: tensile (a) and shear (b) force-displacement"), dpi=150)
     plt.close(fig)
-    snaps = [r.peak_snapshot or r.last_snapshot for r in results]
+    fig25 = results + [tension]
+    snaps = [r.peak_snapshot or r.last_snapshot for r in fig25]
     plot_field(snaps, "damage", study.figure("fig25_damage_ratios.png",
                                              "Fig. 25: damage (undeformed) at the maximum force"),
-               titles=[f"{r.label}\n{s.label}" for r, s in zip(results, snaps)],
+               titles=[f"{r.label}\n{s.label}" for r, s in zip(fig25, snaps)],
                deformed=False, clim=(0.0, max(float(s.cell_data["damage"].max())
                                               for s in snaps) or 1.0))
-    snaps = [r.last_snapshot for r in results]
+    snaps = [r.last_snapshot for r in fig25]
     plot_field(snaps, "damage", study.figure("fig25_damage_ratios_last.png",
                                              "damage (undeformed) at the last step"),
-               titles=[f"{r.label}\n{s.label}" for r, s in zip(results, snaps)], deformed=False)
+               titles=[f"{r.label}\n{s.label}" for r, s in zip(fig25, snaps)], deformed=False)
     series = list(r75.snapshots)
     if r75.peak_snapshot is not None:
         series.append(r75.peak_snapshot)

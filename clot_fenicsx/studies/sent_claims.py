@@ -79,13 +79,15 @@ def _low_fibrin_claims(study, low):
                 "with the assumed grip geometry the pin-bearing zones damage first"
                 if where["d_notch"] < where["d_grips"] else "")
     _separation_claim(study, low)
-    series = sorted(list(low.snapshots) + [low.peak_snapshot or low.last_snapshot],
-                    key=lambda s: s.displacement)
+    extra = low.peak_snapshot or low.last_snapshot
+    series = sorted(list(low.snapshots) + [extra] * all(
+        abs(s.displacement - extra.displacement) > 1e-9 for s in low.snapshots),
+        key=lambda s: s.displacement)
     tip_excess = [fluid_at_tip(low, s) for s in series]
     study.numbers["low_fluid_fraction_at_tip"] = tip_excess
     study.claim("Fig. 18", "fluid flows to the crack tip: the fluid fraction there becomes higher "
                 "than in the rest of the specimen, more so with further stretch",
-                "max n^F within 1 mm of the notch tip minus the median n^F: " + ", ".join(
+                "max n^F within 1 mm of the crack tip minus the median n^F: " + ", ".join(
                     f"{t['excess']:.3g} ({t['snapshot']})" for t in tip_excess),
                 bool(tip_excess[-1]["excess"] > 0
                      and all(b["excess"] >= a["excess"] for a, b in zip(tip_excess,
@@ -182,9 +184,9 @@ def _tip_claims(study, low):
                 "largest |p| within 1 mm of the crack tip: " + ", ".join(
                     f"{t['abs_p_kPa']:.3g} kPa at {t['u_mm']:.4g} mm" for t in series), holds,
                 "" if holds is not None else "needs fields beyond 15 mm")
-    flow = [s for s in snaps if s.displacement <= FLOW_LEVEL * 1.05]
-    if flow:
-        f = flow_towards_tip(low, flow[-1])
+    flow = [s for s in low.snapshots if abs(s.displacement - FLOW_LEVEL) < 1.0]
+    if flow:  # the field of Fig. 17, at the 20 mm level
+        f = flow_towards_tip(low, flow[0])
         study.numbers["low_flow_towards_tip"] = f
         study.claim("Fig. 17", "the pore pressure gradient drives the fluid towards the crack "
                     "tip", f"at u_y = {f['u_mm']:.4g} mm, of the radial Darcy flux within 2 mm "

@@ -48,12 +48,13 @@ def damage_location(result, snapshot) -> dict:
 
 
 def fluid_at_tip(result, snapshot, radius: float = 1.0) -> dict:
-    """Largest fluid fraction within ``radius`` of the notch tip, and its excess over the
-    specimen's median (the uniform initial value is 1 - n_0S)."""
-    d = result.specimen.dimensions
+    """Largest fluid fraction within ``radius`` of the crack tip at ``snapshot``
+    (:func:`tip_point`: the notch tip before a crack), and its excess over the specimen's
+    median (the uniform initial value is 1 - n_0S)."""
+    tip, _ = tip_point(result, snapshot)
     c = snapshot.centroids()
     n_f = snapshot.cell_values("fluid_fraction")
-    near = np.hypot(c[:, 0] - d.crack_tip[0], c[:, 1] - d.crack_tip[1]) < radius
+    near = np.hypot(c[:, 0] - tip[0], c[:, 1] - tip[1]) < radius
     top = float(n_f[near].max()) if near.any() else float("nan")
     return {"snapshot": snapshot.label, "tip_max": top, "median": float(np.median(n_f)),
             "excess": top - float(np.median(n_f))}
