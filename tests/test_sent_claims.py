@@ -76,7 +76,8 @@ def _result(name, slope, uc, levels=(), suctions=(), inflow=1.0):
 
 def _claims(tmp_path, suctions, inflow=1.0, slopes=(0.02, 0.012, 0.008)):
     levels = sent.LEVELS[:4]  # 3.33, 10, 15, 20: the low case separates at 22 mm
-    results = {"high": _result("high", slopes[0], 20.0), "middle": _result("middle", slopes[1], 18.0),
+    results = {"high": _result("high", slopes[0], 20.0),
+               "middle": _result("middle", slopes[1], 18.0),
                "low": _result("low", slopes[2], 16.0, levels, suctions, inflow)}
     study = Study("sent-fibrin", "synthetic", tmp_path, quick=False)
     fibrin_claims(study, sent.settings(False), results)
