@@ -175,7 +175,8 @@ def test_sent_low_fibrin_separates_from_the_notch(fibrin):
     d_cri = case["parameters"]["d_cri"]
     assert where["d_notch"] > 0.99 * d_cri
     assert where["d_grips"] < 0.25 * where["d_notch"]
-    claim = [c for c in summary["claims"] if c["figure"] == "Figs. 15c-e"]
+    claim = [c for c in summary["claims"] if c["figure"] == "Figs. 15c-e"
+             and c["paper"].startswith("the crack propagates from the notch tip")]
     assert len(claim) == 1 and claim[0]["holds"] is True
 
 
