@@ -112,13 +112,14 @@ def mesh_fingerprint(mesh) -> str:
     return comm.bcast(digest, root=0)
 
 
-def fingerprint_differences(saved: dict, now: dict) -> list[str]:
-    """Human-readable differences between two fingerprints ('' when equal)."""
+def fingerprint_differences(saved: dict, now: dict, what: str = "checkpoint") -> list[str]:
+    """Human-readable differences between two fingerprints ('' when equal); ``what`` names
+    the saved one (a checkpoint, a finished case's record)."""
     out = []
     for key in sorted(set(saved) | set(now)):
         a, b = saved.get(key), now.get(key)
         if a != b:
-            out.append(f"{key}: checkpoint {a!r}, now {b!r}")
+            out.append(f"{key}: {what} {a!r}, now {b!r}")
     return out
 
 

@@ -106,7 +106,7 @@ def finished_result(case: Case, out, comm, extra: dict) -> CaseResult | None:
         return None
     specimen = case.specimen(comm)
     now = case_fingerprint(case, case.model(), specimen, extra)
-    differences = fingerprint_differences(record["fingerprint"], now)
+    differences = fingerprint_differences(record["fingerprint"], now, "record")
     if differences:
         raise CheckpointError(f"case {case.name} in {out} was finished with other settings "
                               f"({'; '.join(differences)}); run the demo without --resume, "

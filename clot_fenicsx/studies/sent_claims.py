@@ -161,7 +161,9 @@ def _tip_claims(study, low):
     text = "; ".join(f"{a['crack_length_mm']:.3g} mm at u_y = {a['u_mm']:.4g} mm"
                      + ("" if a["reached"] else " (the run ended there)") for a in at)
     part = [a["crack_length_mm"] for a in at[:-1]]
-    whole = at[-1]["crack_length_mm"] >= 0.95 * ligament or bool(low.summary().get("separated"))
+    # all of it by the last level: the crack's length there, or a run that separated before
+    whole = (at[-1]["crack_length_mm"] >= 0.95 * ligament
+             or (not at[-1]["reached"] and bool(low.summary().get("separated"))))
     study.claim("Figs. 15c-e", f"the crack has crossed part of the ligament at u_y = "
                 f"{CRACK_LEVELS[0]:g} and {CRACK_LEVELS[1]:g} mm and all of it at "
                 f"{CRACK_LEVELS[2]:g} mm", f"crack length {text} (ligament {ligament:g} mm)",
