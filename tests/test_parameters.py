@@ -68,6 +68,7 @@ TABLE_VALUES = {
     "f_res": 0.0,
     "residual_ratio": 1.0,
     "tau_drain": 0.0,
+    "drain_onset": 1.0,
 }
 N_FIB = {"low": 0.15, "middle": 0.35, "high": 0.643}
 FIELD_NAMES = [f.name for f in dataclasses.fields(ClotParameters)]

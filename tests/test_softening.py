@@ -228,7 +228,7 @@ def test_stress_is_continuous_through_breaking(point):
 
 # --- drainage of broken points into the open crack (tau_drain) -----------------------------------
 
-def _drained_block(d_value, top_moves):
+def _drained_block(d_value, top_moves, params=CONTROLLED):
     """A 1 x 1 mm block of the controlled "middle" clot (impermeable faces), damage d_value
     everywhere; the right face moves out at 0.01 mm/s, the top too if ``top_moves``.
     Returns (problem, the accepted records)."""
@@ -237,7 +237,7 @@ def _drained_block(d_value, top_moves):
                   Displacement("right", 0, rate=0.01)]
     if top_moves:
         conditions.append(Displacement("top", 1, rate=0.01))
-    pb = CoupledProblem(msh, tags, groups, ClotModel(CONTROLLED), conditions, prefix="drain_")
+    pb = CoupledProblem(msh, tags, groups, ClotModel(params), conditions, prefix="drain_")
     d = np.full_like(pb.state.get("d"), d_value)
     pb.state.set("d", d)
     pb.state.commit()
@@ -265,6 +265,33 @@ def test_broken_points_drain_into_the_crack():
     assert len(records) == 4
     J_q = pb.layout.evaluator(pb.forms.J)()
     assert global_max(WORLD, np.abs(J_q - 1.0)) < 1e-9
+
+
+def test_nearly_broken_points_drain_from_the_drain_onset():
+    """With drain_onset m = 3 a point at f = 3 f_res (breaking weight 0: not broken) drains
+    with the weight of the earlier ramp, s = 3u^2 - 2u^3 at u = ln(2 m f_res/f)/ln(4 m) =
+    ln 2/ln 12 (0.190), so the expanded block holds p = -tau_drain mu_r (J - J_n)/(dt s);
+    with the default m = 1 the breaking weight, 0 there, is the drainage weight."""
+    p = CONTROLLED.with_overrides({"drain_onset": 3.0})
+    d_value = p.d_cri * (1.0 - 3.0 * p.f_res)
+    model = ClotModel(p)
+    assert model.damage.breaking_weight(d_value, 1.0) == 0.0
+    u = np.log(2.0) / np.log(12.0)
+    s_d = 3 * u**2 - 2 * u**3
+    assert model.damage.breaking_ramp(d_value, 1.0, 3.0) == pytest.approx(s_d, rel=1e-12)
+    assert ClotModel(CONTROLLED).damage.breaking_ramp(d_value, 1.0, 1.0) == 0.0
+    mu_r, _ = model.residual_moduli()
+    pb, records = _drained_block(d_value, top_moves=True, params=p)
+    assert len(records) == 4
+    J, J_n = (1.0 + 0.01 * 2.0) ** 2, (1.0 + 0.01 * 1.5) ** 2
+    expected = -p.tau_drain * mu_r * (J - J_n) / (0.5 * s_d)
+    pressure = SubField(pb.W.sub(1), pb.w).values()
+    assert global_max(WORLD, np.abs(pressure - expected)) < 1e-8 * abs(expected)
+
+
+def test_drain_onset_below_one_is_refused():
+    with pytest.raises(ValueError, match="drain_onset"):
+        CONTROLLED.with_overrides({"drain_onset": 0.5})
 
 
 def test_drainage_needs_broken_points():

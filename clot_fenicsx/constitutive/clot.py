@@ -421,16 +421,16 @@ class ClotModel:
 
     def crack_drainage(self, s: MaterialState):
         """Coefficient c (1/(MPa s)) of the fluid exchange c p of broken points with the open
-        crack (tau_drain > 0, f_res > 0; else None): c = w / (tau_drain mu_r), w the breaking
-        weight, mu_r the residual solid's shear modulus. A broken point is a crack opening,
-        connected to the ambient through the crack; without it, the opening of a band of
-        broken points in a specimen with impermeable faces draws fluid in under a suction
-        many times the residual solid's moduli, and the pressure term of its tangent cancels
-        the effective-stress term (a mechanism, docs/fracture.md)."""
+        crack, at the ambient pressure (tau_drain > 0, f_res > 0; else None): c = w_d /
+        (tau_drain mu_r), w_d = ``Damage.breaking_ramp`` with ``drain_onset`` (1: the
+        breaking weight). Without it an opening band in a specimen with impermeable faces
+        sucks in fluid, and its tangent has a mechanism (docs/fracture.md)."""
         if not (self.params.tau_drain > 0.0 and self.f_res > 0.0):
             return None
         mu_r, _ = self.residual_moduli()
-        return self.breaking_weight_of(s) / (self.params.tau_drain * mu_r)
+        _, H_TC, _ = self.switches_of(s)
+        weight = self.damage.breaking_ramp(s.d, H_TC, self.params.drain_onset, ufl_backend())
+        return weight / (self.params.tau_drain * mu_r)
 
     def initial_moduli(self) -> tuple[float, float]:
         """(mu_0, lambda_0), MPa: the small-strain moduli of the **intact, instantaneous**

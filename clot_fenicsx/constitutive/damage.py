@@ -126,9 +126,16 @@ class Damage:
         once f^fib <= f_res/2 (broken), and in between the C1 smoothstep 3u^2 - 2u^3 of
         u = ln(2 f_res/f)/ln 4, so that a point hands its stress over to the residual solid
         gradually as its damage grows instead of in one jump."""
+        return self.breaking_ramp(d, H_TC, 1.0, m)
+
+    def breaking_ramp(self, d, H_TC, onset: float, m=NUMPY):
+        """The C1 ramp of ``breaking_weight`` started earlier: 0 while f^fib >= 2 onset f_res,
+        1 once f^fib <= f_res/2, the smoothstep of u = ln(2 onset f_res/f)/ln(4 onset) in
+        between (``onset`` >= 1; 1 gives the breaking weight). The drainage of nearly broken
+        points uses it with the parameter ``drain_onset`` (docs/fracture.md)."""
         k = self.BREAKING_SPAN
         f = m.max(self.f_fib(d, H_TC), 1e-6 * self.f_res + 0.0 * d)
-        u = m.ln(k * self.f_res / f) / math.log(k * k)
+        u = m.ln(k * onset * self.f_res / f) / math.log(k * k * onset)
         u = m.min(m.max(u, 0.0 * u), 1.0 + 0.0 * u)
         return u * u * (3.0 - 2.0 * u)
 

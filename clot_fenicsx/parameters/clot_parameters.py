@@ -213,12 +213,19 @@ class ClotParameters:
         "softening_control", UNIT_LEFT_OPEN)
     tau_drain: float = _param(
         0.0, "τ_drain", "s",
-        "drainage time of broken points: the pore pressure of a point with breaking weight s "
-        "relaxes towards the ambient pressure 0 of the open crack, a fluid exchange "
-        "s p/(τ_drain μ_r) per unit volume and time (μ_r the residual solid's shear "
-        "modulus); needs f_res > 0; 0 = off",
+        "drainage time of broken points: the pore pressure of a point with drainage weight s "
+        "(the breaking weight, or earlier with m_drain > 1) relaxes towards the ambient "
+        "pressure 0 of the open crack, a fluid exchange s p/(τ_drain μ_r) per unit volume "
+        "and time (μ_r the residual solid's shear modulus); needs f_res > 0; 0 = off",
         "not in the paper: softening control of full damage (docs/parameters.md)",
         "softening_control", NON_NEGATIVE)
+    drain_onset: float = _param(
+        1.0, "m_drain", "-",
+        "onset of that drainage: points drain with a weight that rises smoothly from 0 at "
+        "f = 2 m_drain f_res to 1 at f = f_res/2; 1 = the breaking weight (only breaking "
+        "points drain), larger values let nearly broken points drain too",
+        "not in the paper: softening control of full damage (docs/parameters.md)",
+        "softening_control", AT_LEAST_ONE)
 
     # ---- validation ------------------------------------------------------------------
     def __post_init__(self) -> None:
