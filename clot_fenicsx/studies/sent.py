@@ -72,7 +72,12 @@ FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 40.0, "du": 0.25
         # (high fibrin, u_y = 8.4-8.9 mm) every other step fails after the solver's default
         # 25 iterations and costs 37-46 s, three accepted steps (48 % of the time of steps
         # 26-37); docs/performance.md
-        "petsc": {"snes_max_it": 8}}
+        "petsc": {"snes_max_it": 8},
+        # nearly broken points drain from f = 6 f_res (drain_onset, docs/parameters.md): at
+        # this resolution the notch root meets the suction of the opening crack while its
+        # points are degraded but not broken, and the Jacobian is singular there (the run
+        # stalls at u_y = 8.94 mm without it); docs/fracture.md
+        "drain_onset": 3.0}
 QUICK = {"resolution": "quick", "mesh": {"h_min": 0.4, "h_max": 3.0, "h_hole": 1.0},
          "cd": 0.64, "u_end": 35.0, "du": 0.25, "growth": 1.5, "stagger_tol": 1e-5,
          "du_max": 1.5, "stop_drop": 0.02, "every": 4, "levels": (3.33, 10.0, 15.0, 20.0),
@@ -161,7 +166,8 @@ def _case(name, label, preset_name, rate, cfg, u_end, stop_drop, levels):
     softening_control = cfg.get("softening_control", True)
     params = model_parameters(params, softening_control, rate)
     if softening_control:
-        params = params.replace(residual_ratio=RESIDUAL_RATIO)
+        params = params.replace(residual_ratio=RESIDUAL_RATIO,
+                                drain_onset=cfg.get("drain_onset", 1.0))
     return Case(name=name, label=label, specimen=_specimen(cfg), params=params,
                 setup=_setup_for(rate, u_end), rate=rate, u_end=u_end, du=cfg["du"],
                 du_max=cfg["du_max"], stop_drop=stop_drop, snapshots=levels,
