@@ -67,6 +67,7 @@ TABLE_VALUES = {
     "tau_d": 0.0,
     "f_res": 0.0,
     "residual_ratio": 1.0,
+    "residual_convex": False,
     "tau_drain": 0.0,
     "drain_onset": 1.0,
 }

@@ -226,6 +226,45 @@ def test_stress_is_continuous_through_breaking(point):
     assert P[0] > P[-1] > 0.0
 
 
+def _min_acoustic(point, F, d, h=1e-6):
+    """Smallest eigenvalue of the in-plane acoustic tensor Q_ik = dP_iJ/dF_kL n_J n_L of the
+    point's effective stress at F (central differences of P), over 181 directions n."""
+    A = np.zeros((2, 2, 2, 2))
+    for k in range(2):
+        for l_ in range(2):
+            step = h * max(1.0, abs(F[k, l_]))
+            Fp, Fm = F.copy(), F.copy()
+            Fp[k, l_] += step
+            Fm[k, l_] -= step
+            A[:, :, k, l_] = (point(Fp, d)[2][:2, :2] - point(Fm, d)[2][:2, :2]) / (2 * step)
+    lowest = np.inf
+    for th in np.linspace(0.0, np.pi, 181):
+        n = np.array([np.cos(th), np.sin(th)])
+        Q = np.einsum("iJkL,J,L->ik", A, n, n)
+        lowest = min(lowest, np.linalg.eigvalsh(0.5 * (Q + Q.T)).min())
+    return lowest
+
+
+def test_convex_residual_solid_stays_elliptic_in_an_opened_crack(point):
+    """A broken cell opened to J = 172 in one direction (as at the paper-resolution SENT's
+    notch root, docs/fracture.md): with the ln^2 J volumetric term the residual solid has lost
+    ellipticity (acoustic eigenvalue about -9.7 mu_r: a mechanism), with residual_convex,
+    U_r = lambda_r (J - 1 - ln J), it keeps mu_r; the convex form has the closed-form stress
+    P_11 = mu_r (F_11 - 1/F_11) + lambda_r (J - 1)/F_11 and the same moduli at F = I."""
+    p = CONTROLLED
+    d_broken = p.d_cri * (1.0 - 0.25 * p.f_res)
+    mu_r, lam_r = ClotModel(p).residual_moduli()
+    F = np.diag([172.0, 1.0, 1.0])
+    assert _min_acoustic(point, F, d_broken) < -5.0 * mu_r
+    convex = _Point(p.replace(residual_convex=True))
+    assert _min_acoustic(convex, F, d_broken) == pytest.approx(mu_r, rel=1e-3)
+    assert _min_acoustic(convex, np.eye(3), d_broken) == pytest.approx(
+        _min_acoustic(point, np.eye(3), d_broken), rel=1e-6)
+    F = np.diag([30.0, 0.1, 1.0])
+    P = convex(F, d_broken)[2]
+    assert P[0, 0] == pytest.approx(mu_r * (30.0 - 1.0 / 30.0) + lam_r * 2.0 / 30.0, rel=1e-9)
+
+
 # --- drainage of broken points into the open crack (tau_drain) -----------------------------------
 
 def _drained_block(d_value, top_moves, params=CONTROLLED):

@@ -244,19 +244,19 @@ class ClotModel:
         """W of broken points: a soft compressible solid with the moduli (mu_r, lambda_r) of
         ``residual_moduli`` (f_res times the constituents' linear equilibrium moduli),
 
-            W_res = mu_r (I1 - 3 - 2 ln J) / 2 + lambda_r ln^2 J / 2 + X(J),
+            W_res = mu_r (I1 - 3 - 2 ln J) / 2 + U_r(J) + X(J),
 
-        a neo-Hookean solid whose tangent never drops below mu_r: an opened crack bridges
-        the stress mu_r (lambda - 1/lambda), i.e. ~f_res of the intact stress scale per unit
-        stretch. (A solid whose nominal stress saturates at large stretch, tried first, has a
-        tangent ~ mu_r / lambda^3: the stretched broken elements of an opened crack then make
-        the coupled Jacobian near-singular, cond ~ 1e10, and Newton stalls; docs/fracture.md.)
-        X(J) are the intact equilibrium compaction barriers (the solid constituents stay
-        incompressible where the network is broken: J > J_cp). Stress-free at F = I with
-        shear modulus mu_r."""
+        U_r = lambda_r ln^2 J / 2, or lambda_r (J - 1 - ln J) with ``residual_convex`` (convex
+        in J: the solid stays elliptic at every stretch; the ln^2 form loses ellipticity once
+        a broken cell opens beyond J ~ 5.5, docs/fracture.md). A neo-Hookean solid: an opened
+        crack bridges the stress mu_r (lambda - 1/lambda) (a saturating stress, tried first,
+        made the coupled Jacobian near-singular). X(J): the intact equilibrium compaction
+        barriers (the solid constituents stay incompressible where the network broke).
+        Stress-free at F = I with shear modulus mu_r."""
         lnJ = ufl.ln(J)
-        return (0.5 * self.mu_res * (I1 - 3.0 - 2.0 * lnJ)
-                + 0.5 * self.lambda_res * lnJ * lnJ + self._barrier_eq(J, H_TCA))
+        U = (self.lambda_res * (J - 1.0 - lnJ) if self.params.residual_convex
+             else 0.5 * self.lambda_res * lnJ * lnJ)
+        return 0.5 * self.mu_res * (I1 - 3.0 - 2.0 * lnJ) + U + self._barrier_eq(J, H_TCA)
 
     @property
     def saturated_driving_force(self):

@@ -211,6 +211,13 @@ class ClotParameters:
         "stress ~ r_res f_res μ λ that grows with the opening stretch λ",
         "not in the paper: softening control of full damage (docs/parameters.md)",
         "softening_control", UNIT_LEFT_OPEN)
+    residual_convex: bool = _param(
+        False, "U_r", "-",
+        "volumetric energy of the residual solid: λ_r (J − 1 − ln J) (true: polyconvex, "
+        "elliptic at every stretch) or λ_r ln²J/2 (false: loses ellipticity once a broken "
+        "cell opens beyond J ≈ 5.5 in uniaxial stretch)",
+        "not in the paper: softening control of full damage (docs/parameters.md)",
+        "softening_control", None)
     tau_drain: float = _param(
         0.0, "τ_drain", "s",
         "drainage time of broken points: the pore pressure of a point with drainage weight s "
