@@ -246,8 +246,9 @@ def _min_acoustic(point, F, d, h=1e-6):
 
 
 def test_convex_residual_solid_stays_elliptic_in_an_opened_crack(point):
-    """A broken cell opened to J = 172 in one direction (as at the paper-resolution SENT's
-    notch root, docs/fracture.md): with the ln^2 J volumetric term the residual solid has lost
+    """A broken cell opened to J = 172 in one direction (the notch-root cells of the
+    paper-resolution SENT open to J = 4-172, docs/fracture.md): with the ln^2 J volumetric
+    term the residual solid has lost
     ellipticity (acoustic eigenvalue about -9.7 mu_r: a mechanism), with residual_convex,
     U_r = lambda_r (J - 1 - ln J), it keeps mu_r; the convex form has the closed-form stress
     P_11 = mu_r (F_11 - 1/F_11) + lambda_r (J - 1)/F_11 and the same moduli at F = I."""
