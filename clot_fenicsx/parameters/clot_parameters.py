@@ -228,7 +228,8 @@ class ClotParameters:
         "softening_control", NON_NEGATIVE)
     drain_onset: float = _param(
         1.0, "m_drain", "-",
-        "onset of that drainage: points drain with a weight that rises smoothly from 0 at "
+        "onset of the drainage of broken points (τ_drain): points drain with a weight that "
+        "rises smoothly from 0 at "
         "f = 2 m_drain f_res to 1 at f = f_res/2; 1 = the breaking weight (only breaking "
         "points drain), larger values let nearly broken points drain too",
         "not in the paper: softening control of full damage (docs/parameters.md)",
