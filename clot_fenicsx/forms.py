@@ -92,7 +92,11 @@ class CoupledForms:
                                  F_switch=F_n)
         self.material = s
         P_E = in_plane(model.effective_first_piola(s), gdim)
-        P = P_E - p * J * F2inv.T
+        # the share w_f of the pore space that is open crack (``crack_fluid``): its volume
+        # change is filled from the crack and its pressure acts on the remaining (1 - w_f)
+        w_f = model.crack_fluid_weight(s)
+        intact = 1.0 if _is_zero(w_f) else 1.0 - w_f
+        P = P_E - intact * p * J * F2inv.T
         self.P = P
 
         # momentum
@@ -108,7 +112,10 @@ class CoupledForms:
         # mixture volume balance with Darcy flow
         k = model.permeability_of(J)
         flux_ref = J * k * Cinv * ufl.grad(p)  # = -J F^{-1} w_F (no body force)
-        R_p = (J - J_n) * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
+        if not _is_zero(w_f):  # open crack: Darcy's law of the reference configuration
+            k_0 = model.permeability_of(ufl.as_ufl(1.0))
+            flux_ref = (1.0 - w_f) * flux_ref + w_f * k_0 * ufl.grad(p)
+        R_p = intact * (J - J_n) * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
         drainage = model.crack_drainage(s)
         if drainage is not None:  # broken points drain into the open crack (p -> 0)
             R_p += self.dt * drainage * p * q * dx
@@ -136,7 +143,7 @@ class CoupledForms:
         self.Y_local = Y
         l2 = model.regularization(s.d)
         w_b = model.breaking_weight_of(s)
-        if isinstance(w_b, (int, float)) and w_b == 0.0:
+        if _is_zero(w_b):
             J_y, G_y = J, J * Cinv
         else:
             J_y = (1.0 - w_b) * J + w_b
@@ -149,3 +156,8 @@ class CoupledForms:
         for tr, scale in self.traction_constants:
             scale.value = tr.factor(t)
 
+
+
+def _is_zero(weight) -> bool:
+    """Whether a model's weight is the plain number 0 (the model has no such points)."""
+    return isinstance(weight, (int, float)) and weight == 0.0

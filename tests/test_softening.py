@@ -379,3 +379,79 @@ def test_ybar_equation_of_broken_points_is_posed_in_the_reference_configuration(
     assert global_max(WORLD, np.abs(r3 - r1)) < 1e-12 * scale
     i1, i3 = _ybar_rows(0.0, 1.0), _ybar_rows(0.0, 3.0)
     assert global_max(WORLD, np.abs(i3 - i1)) > 0.1 * global_max(WORLD, np.abs(i1))
+
+
+# --- broken pore space is open crack (crack_fluid) ---------------------------------------------
+
+CRACK_FLUID = CONTROLLED.with_overrides({"crack_fluid": True})
+
+
+def test_crack_fluid_takes_broken_pore_space_out_of_the_volume_balance():
+    """With crack_fluid the volume balance of a point with breaking weight w keeps (1 - w)(J -
+    J_n): the expanded block of ``test_broken_points_drain_into_the_crack`` at f = 1.5 f_res
+    (w = 3u^2 - 2u^3, u = ln(2/1.5)/ln 4: 0.111, also its drainage weight) holds p = -tau_drain
+    mu_r (1 - w)(J - J_n)/(dt w), 8 times the pressure without the option; fully broken
+    (f = f_res/4) it holds the ambient p = 0."""
+    p = CRACK_FLUID
+    mu_r, _ = ClotModel(p).residual_moduli()
+    u = np.log(2.0 / 1.5) / np.log(4.0)
+    w = 3 * u**2 - 2 * u**3
+    d_value = p.d_cri * (1.0 - 1.5 * p.f_res)
+    assert ClotModel(p).damage.breaking_weight(d_value, 1.0) == pytest.approx(w, rel=1e-12)
+    J, J_n = (1.0 + 0.01 * 2.0) ** 2, (1.0 + 0.01 * 1.5) ** 2
+    expected = -p.tau_drain * mu_r * (1.0 - w) * (J - J_n) / (0.5 * w)
+    pb, records = _drained_block(d_value, top_moves=True, params=p)
+    assert len(records) == 4
+    pressure = SubField(pb.W.sub(1), pb.w).values()
+    assert global_max(WORLD, np.abs(pressure - expected)) < 1e-8 * abs(expected)
+    pb, records = _drained_block(p.d_cri * (1.0 - 0.25 * p.f_res), top_moves=True, params=p)
+    assert len(records) == 4
+    pressure = SubField(pb.W.sub(1), pb.w).values()
+    assert global_max(WORLD, np.abs(pressure)) < 1e-12 * abs(expected)
+
+
+def _rows(d_value, stretch, pressure_field, params):
+    """(momentum rows, pressure rows) of the residual of a 1 x 1 mm block with damage d_value
+    everywhere, the homogeneous deformation x -> (stretch x, (1 + 0.3 (stretch - 1)) y) from
+    rest (u_n = 0), the pore pressure p = pressure_field x^2 y (MPa) and Ybar = 1."""
+    from clot_fenicsx import compat
+
+    msh, tags, groups = tagged_rectangle(WORLD, 1.0, 1.0, 2, 2)
+    conditions = [Displacement("left", 0), Displacement("bottom", 1)]
+    pb = CoupledProblem(msh, tags, groups, ClotModel(params), conditions, prefix="prow_")
+    pb.state.set("d", np.full_like(pb.state.get("d"), d_value))
+    pb.state.commit()
+    pres, ybar = SubField(pb.W.sub(1), pb.w), SubField(pb.W.sub(2), pb.w)
+    ux, uy = SubField(pb.W.sub(0).sub(0), pb.w), SubField(pb.W.sub(0).sub(1), pb.w)
+    a = pb.w.x.array
+    a[ybar.owned] = 1.0
+    a[pres.owned] = pressure_field * pres.x[:, 0] ** 2 * pres.x[:, 1]
+    a[ux.owned] = (stretch - 1.0) * ux.x[:, 0]
+    a[uy.owned] = 0.3 * (stretch - 1.0) * uy.x[:, 1]
+    pb.w.x.scatter_forward()
+    x = compat.petsc_vector(pb.w)
+    b = x.duplicate()
+    pb.solver._residual(pb.solver.snes, x, b)
+    u_rows = np.concatenate([b.array[ux.owned], b.array[uy.owned]])
+    return u_rows, b.array[pres.owned].copy()
+
+
+def test_crack_fluid_decouples_broken_points_from_the_pore_pressure():
+    """With crack_fluid, fully broken points (f = f_res/4) carry no pore pressure: the
+    momentum rows do not change when p = 1e-3 x^2 y is added, and the pressure rows do not
+    depend on the stretch (no volume change, Darcy's law of the reference configuration).
+    Without the option the same p changes the momentum rows, and the same stretch the
+    pressure rows (their volume change J - J_n), by far more than round-off."""
+    broken = CONTROLLED.d_cri * (1.0 - 0.25 * CONTROLLED.f_res)
+    u0, _ = _rows(broken, 1.5, 0.0, CRACK_FLUID)
+    u1, q1 = _rows(broken, 1.5, 1e-3, CRACK_FLUID)
+    _, q3 = _rows(broken, 3.0, 1e-3, CRACK_FLUID)
+    scale_u, scale_q = global_max(WORLD, np.abs(u0)), global_max(WORLD, np.abs(q1))
+    assert scale_u > 0.0 and scale_q > 0.0
+    assert global_max(WORLD, np.abs(u1 - u0)) < 1e-12 * scale_u
+    assert global_max(WORLD, np.abs(q3 - q1)) < 1e-12 * scale_q
+    v0, r1 = _rows(broken, 1.5, 0.0, CONTROLLED)
+    v1, _ = _rows(broken, 1.5, 1e-3, CONTROLLED)
+    _, r3 = _rows(broken, 3.0, 0.0, CONTROLLED)  # the volume change J - J_n
+    assert global_max(WORLD, np.abs(v1 - v0)) > 1e-3 * global_max(WORLD, np.abs(v0))
+    assert global_max(WORLD, np.abs(r3 - r1)) > 0.1 * global_max(WORLD, np.abs(r1))
