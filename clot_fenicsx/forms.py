@@ -95,8 +95,8 @@ class CoupledForms:
         # the share w_f of the pore space that is open crack (``crack_fluid``): its volume
         # change is filled from the crack and its pressure acts on the remaining (1 - w_f)
         w_f = model.crack_fluid_weight(s)
-        intact = 1.0 if _is_zero(w_f) else 1.0 - w_f
-        P = P_E - intact * p * J * F2inv.T
+        pore = p if _is_zero(w_f) else (1.0 - w_f) * p
+        P = P_E - pore * J * F2inv.T
         self.P = P
 
         # momentum
@@ -112,10 +112,12 @@ class CoupledForms:
         # mixture volume balance with Darcy flow
         k = model.permeability_of(J)
         flux_ref = J * k * Cinv * ufl.grad(p)  # = -J F^{-1} w_F (no body force)
+        storage = J - J_n
         if not _is_zero(w_f):  # open crack: Darcy's law of the reference configuration
             k_0 = model.permeability_of(ufl.as_ufl(1.0))
             flux_ref = (1.0 - w_f) * flux_ref + w_f * k_0 * ufl.grad(p)
-        R_p = intact * (J - J_n) * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
+            storage = (1.0 - w_f) * storage
+        R_p = storage * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
         drainage = model.crack_drainage(s)
         if drainage is not None:  # broken points drain into the open crack (p -> 0)
             R_p += self.dt * drainage * p * q * dx
@@ -155,7 +157,6 @@ class CoupledForms:
         self.dt.value = dt
         for tr, scale in self.traction_constants:
             scale.value = tr.factor(t)
-
 
 
 def _is_zero(weight) -> bool:
