@@ -92,11 +92,7 @@ class CoupledForms:
                                  F_switch=F_n)
         self.material = s
         P_E = in_plane(model.effective_first_piola(s), gdim)
-        # the share w_f of the pore space that is open crack (``crack_fluid``): its volume
-        # change is filled from the crack and its pressure acts on the remaining (1 - w_f)
-        w_f = model.crack_fluid_weight(s)
-        pore = p if _is_zero(w_f) else (1.0 - w_f) * p
-        P = P_E - pore * J * F2inv.T
+        P = P_E - p * J * F2inv.T
         self.P = P
 
         # momentum
@@ -112,12 +108,7 @@ class CoupledForms:
         # mixture volume balance with Darcy flow
         k = model.permeability_of(J)
         flux_ref = J * k * Cinv * ufl.grad(p)  # = -J F^{-1} w_F (no body force)
-        storage = J - J_n
-        if not _is_zero(w_f):  # open crack: Darcy's law of the reference configuration
-            k_0 = model.permeability_of(ufl.as_ufl(1.0))
-            flux_ref = (1.0 - w_f) * flux_ref + w_f * k_0 * ufl.grad(p)
-            storage = (1.0 - w_f) * storage
-        R_p = storage * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
+        R_p = (J - J_n) * q * dx + self.dt * ufl.inner(flux_ref, ufl.grad(q)) * dx
         drainage = model.crack_drainage(s)
         if drainage is not None:  # broken points drain into the open crack (p -> 0)
             R_p += self.dt * drainage * p * q * dx
@@ -145,7 +136,7 @@ class CoupledForms:
         self.Y_local = Y
         l2 = model.regularization(s.d)
         w_b = model.breaking_weight_of(s)
-        if _is_zero(w_b):
+        if isinstance(w_b, (int, float)) and w_b == 0.0:
             J_y, G_y = J, J * Cinv
         else:
             J_y = (1.0 - w_b) * J + w_b
@@ -158,7 +149,3 @@ class CoupledForms:
         for tr, scale in self.traction_constants:
             scale.value = tr.factor(t)
 
-
-def _is_zero(weight) -> bool:
-    """Whether a model's weight is the plain number 0 (the model has no such points)."""
-    return isinstance(weight, (int, float)) and weight == 0.0

@@ -282,11 +282,10 @@ class ClotModel:
 
     def breaking_weight_of(self, s: MaterialState):
         """``breaking_weight`` at the material point ``s`` (UFL; 0.0 without f_res)."""
-        return self.breaking_weight(s.d, self.switches_of(s)[1]) if self.f_res > 0.0 else 0.0
-
-    def crack_fluid_weight(self, s: MaterialState):
-        """The breaking weight with ``crack_fluid`` (broken pore space is crack), else 0.0."""
-        return self.breaking_weight_of(s) if self.params.crack_fluid else 0.0
+        if not self.damage.has_residual:
+            return 0.0
+        _, H_TC, _ = self.switches_of(s)
+        return self.breaking_weight(s.d, H_TC)
 
     def energy(self, s: MaterialState, I1=None, J=None, I1e=None, Je=None, d=None, lam_fm=None):
         """Total effective energy W (MPa per reference volume); invariants may be given
@@ -428,9 +427,10 @@ class ClotModel:
         sucks in fluid, and its tangent has a mechanism (docs/fracture.md)."""
         if not (self.params.tau_drain > 0.0 and self.f_res > 0.0):
             return None
-        weight = self.damage.breaking_ramp(s.d, self.switches_of(s)[1], self.params.drain_onset,
-                                           ufl_backend())
-        return weight / (self.params.tau_drain * self.residual_moduli()[0])
+        mu_r, _ = self.residual_moduli()
+        _, H_TC, _ = self.switches_of(s)
+        weight = self.damage.breaking_ramp(s.d, H_TC, self.params.drain_onset, ufl_backend())
+        return weight / (self.params.tau_drain * mu_r)
 
     def initial_moduli(self) -> tuple[float, float]:
         """(mu_0, lambda_0), MPa: the small-strain moduli of the **intact, instantaneous**

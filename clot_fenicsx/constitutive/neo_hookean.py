@@ -67,10 +67,6 @@ class NeoHookeanSolid:
         """0.0: no broken points."""
         return 0.0
 
-    def crack_fluid_weight(self, s):
-        """0.0: no broken points."""
-        return 0.0
-
     def crack_drainage(self, s):
         """None: no broken points."""
         return None

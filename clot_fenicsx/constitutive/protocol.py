@@ -136,12 +136,6 @@ class MaterialModel(Protocol):
         configuration where w = 1."""
         ...
 
-    def crack_fluid_weight(self, s: MaterialState):
-        """Share w in [0, 1] of the point's pore space that is open crack (UFL; the float 0.0
-        for none): the forms keep (1 - w) of the volume balance's J - J_n and of the pore
-        pressure's stress, and blend Darcy's law into the reference configuration."""
-        ...
-
     def crack_drainage(self, s: MaterialState):
         """Coefficient c >= 0 (1/(MPa s), UFL) of a fluid exchange with the ambient, c p per
         unit reference volume and time, in the volume balance (broken points draining into

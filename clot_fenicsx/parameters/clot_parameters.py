@@ -234,14 +234,6 @@ class ClotParameters:
         "points drain), larger values let nearly broken points drain too",
         "not in the paper: softening control of full damage (docs/parameters.md)",
         "softening_control", AT_LEAST_ONE)
-    crack_fluid: bool = _param(
-        False, "w_F", "-",
-        "broken pore space is open crack (true): with the breaking weight w the volume "
-        "balance keeps (1 − w)(J − J_n), the pore pressure acts on (1 − w) of the solid, and "
-        "Darcy's law blends into the reference configuration's k_0 I, as the Ȳ equation "
-        "does; false: broken points keep the paper's volume balance (acts with f_res > 0)",
-        "not in the paper: softening control of full damage (docs/parameters.md)",
-        "softening_control", None)
 
     # ---- validation ------------------------------------------------------------------
     def __post_init__(self) -> None:
