@@ -1,0 +1,214 @@
+"""Research script, not part of the package: the paper-resolution single-edge crawl.
+
+Runs the high-fibrin case of ``clot-fenicsx demo sent-fibrin`` (paper resolution, to
+separation) alone, with checkpoints, and patches in the candidates that docs/fracture.md
+("The single-edge specimen at the paper's resolution") reports on. Run on 2 ranks from the
+repository root, e.g. from rest to a checkpoint near the crawl, then a candidate from a copy:
+
+    mpirun -n 2 .venv/bin/python scripts/experiments/sent_crawl.py          # OUT=out/crawl
+    cp -r out/crawl out/erode
+    OUT=out/erode RESUME=1 ANY_PARAMETERS=1 ERODE_WEIGHT=0.5 mpirun -n 2 ...
+
+Environment: OUT (folder), RESUME=1 (continue from OUT's checkpoint), ANY_PARAMETERS=1
+(accept a checkpoint written with other parameters), PARAMS="name=value,..." (parameter
+overrides), PETSC="option=value,..." (solver options), CHECKPOINT_MINUTES (default 5);
+candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
+cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), LAGGED_HANDOVER=1 (the nonlocal source's
+breaking weight at the committed damage), ERODE_WEIGHT=w (hold the displacement dofs whose
+cells all have breaking weight >= w at every point); NAN_CAPTURE=n (print the points whose
+driving force is NaN at the first n NaN residuals after t = 54.03 s).
+Stop it by signalling the ranks, not mpirun: pkill -TERM -f "^.venv/bin/python scripts/exp".
+"""
+
+import dataclasses
+import logging
+import os
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from clot_fenicsx import compat, driver, simulation
+from clot_fenicsx import solver as solver_module
+from clot_fenicsx.checkpoint import CheckpointPolicy
+from clot_fenicsx.studies import sent
+from clot_fenicsx.studies.common import to_separation
+
+env = os.environ.get
+COMM = MPI.COMM_WORLD
+logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(message)s")
+
+
+def pairs(text):
+    return [kv.split("=", 1) for kv in filter(None, (text or "").split(","))]
+
+
+def value(v):
+    return {"True": True, "False": False}.get(v, float(v) if v[:1].isdigit() else v)
+
+
+def make_case():
+    cfg = sent.settings(False)
+    case = to_separation(sent._case("fibrin_high", "high", "high", sent.RATE_10_MM_PER_MIN,
+                                    cfg, cfg["u_end"], cfg["stop_drop"], ()))
+    over = {k: value(v) for k, v in pairs(env("PARAMS"))}
+    petsc = dict(case.petsc_options or {}, **dict(pairs(env("PETSC"))))
+    return dataclasses.replace(case, params=case.params.replace(**over), petsc_options=petsc)
+
+
+def after_build(hook):
+    """Call ``hook(problem)`` once the case's problem is built."""
+    build = driver.CaseRun._build
+
+    def patched(self):
+        build(self)
+        hook(self.problem)
+    driver.CaseRun._build = patched
+
+
+def step_limiter(pb, alpha, ybar_limit):
+    """A line-search pre-check: each displacement node's update at most alpha h."""
+    W, msh = pb.W, pb.mesh
+    tdim = msh.topology.dim
+    im = msh.topology.index_map(tdim)
+    ncell = im.size_local + im.num_ghosts
+    g = compat.geometry_dofmap(msh)[:ncell, :3]
+    X = msh.geometry.x[:, :2]
+    h = np.maximum.reduce([np.linalg.norm(X[g[:, i]] - X[g[:, j]], axis=1)
+                           for i, j in ((0, 1), (1, 2), (0, 2))])
+    n_owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+    ix, iy = compat.cell_dofs(W.sub(0).sub(0)), compat.cell_dofs(W.sub(0).sub(1))
+    h_dof = np.full(len(pb.w.x.array), np.inf)
+    np.minimum.at(h_dof, ix.ravel(), np.repeat(h, ix.shape[1]))
+    nodes = np.unique(np.stack([ix.ravel(), iy.ravel()], axis=1), axis=0)
+    nodes = nodes[(nodes[:, 0] < n_owned) & (nodes[:, 1] < n_owned)]
+    limit = alpha * h_dof[nodes[:, 0]]
+    ydofs = np.unique(compat.cell_dofs(W.sub(2)).ravel())
+    ydofs = ydofs[ydofs < n_owned]
+
+    def precheck(x, y, *args):  # PETSc steps to x - lambda y
+        a = y.array
+        if alpha > 0:
+            f = np.minimum(1.0, limit / np.maximum(np.hypot(a[nodes[:, 0]], a[nodes[:, 1]]),
+                                                   1e-300))
+            a[nodes[:, 0]] *= f
+            a[nodes[:, 1]] *= f
+        if ybar_limit > 0:
+            a[ydofs] = np.clip(a[ydofs], -ybar_limit, ybar_limit)
+        return True
+    pb.solver.snes.setLineSearchPreCheck(precheck)
+
+
+def lagged_handover():
+    from clot_fenicsx.constitutive import clot
+
+    def nonlocal_source(self, s, guard):  # ClotModel.nonlocal_source, weight at d_n
+        Y, Y_sat, delta = self.local_driving_force(s), self.saturated_driving_force, 0.05
+        smooth = Y - (Y - Y_sat + delta) ** 2 / (4.0 * delta)
+        capped = ufl.conditional(ufl.ge(Y, Y_sat + delta), Y_sat,
+                                 ufl.conditional(ufl.gt(Y, Y_sat - delta), smooth, Y))
+        w = self.breaking_weight(s.d_switch, self.switches_of(s)[1])
+        Y = ufl.conditional(ufl.ge(w, 1.0), Y_sat, (1.0 - w) * capped + w * Y_sat)
+        return Y + guard * ufl.sqrt(ufl.det(s.F) - self.fibrin.J_cp)
+    clot.ClotModel.nonlocal_source = nonlocal_source
+
+
+def erosion(weight):
+    """After each accepted step hold the displacement dofs among broken cells."""
+    held = {"g": None, "dofs": np.zeros(0, np.int32), "bc": None}
+    accept = simulation.Simulation.accept
+
+    def patched(self, *args, **kwargs):
+        rec = accept(self, *args, **kwargs)
+        pb, lay = self.problem, self.problem.state.layout
+        W, nq, nco = pb.W, lay.points_per_cell, lay.num_owned_cells
+        d = pb.state.get("d", committed=True)[: nco * nq].reshape(nco, nq)
+        im = W.mesh.topology.index_map(W.mesh.topology.dim)
+        broken = np.zeros(im.size_local + im.num_ghosts, dtype=bool)
+        broken[np.asarray(lay.cells)[:nco]] = (
+            pb.model.damage.breaking_weight(d, 1.0).min(axis=1) >= weight)
+        n = len(pb.w.x.array)
+        n_owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+        intact, inside = np.zeros(n, np.int64), np.zeros(n, bool)
+        for sub in (W.sub(0).sub(0), W.sub(0).sub(1)):
+            dofs = compat.cell_dofs(sub)[: broken.size]
+            np.add.at(intact, dofs[~broken].ravel(), 1)
+            inside[dofs[broken].ravel()] = True
+        new = np.flatnonzero(inside & (intact == 0))
+        new = np.setdiff1d(new[new < n_owned], held["dofs"]).astype(np.int32)
+        if COMM.allreduce(len(new)):
+            if held["g"] is None:
+                held["g"] = fem.Function(W)
+            held["g"].x.array[new] = pb.w.x.array[new]
+            held["dofs"] = np.union1d(held["dofs"], new).astype(np.int32)
+            if held["bc"] is not None:
+                pb.solver.bcs.remove(held["bc"])
+            held["bc"] = fem.dirichletbc(held["g"], held["dofs"])
+            pb.solver.bcs.append(held["bc"])
+            total = COMM.allreduce(len(held["dofs"]))
+            if COMM.rank == 0:
+                print(f"erosion: step {args[0]}, {total} dofs held", flush=True)
+        return rec
+    simulation.Simulation.accept = patched
+
+
+def nan_capture(count, problem_box):
+    residual = solver_module.NonlinearSolver._residual
+    seen = {"n": 0, "values": None}
+
+    def patched(self, snes, x, b):
+        residual(self, snes, x, b)
+        pb = problem_box.get("pb")
+        bad = COMM.allreduce(int(not np.all(np.isfinite(b.array))), op=MPI.MAX)
+        if not bad or pb is None or seen["n"] >= count or float(pb.forms.t.value) < 54.03:
+            return
+        seen["n"] += 1
+        f, m = pb.forms, pb.model
+        if seen["values"] is None:
+            zero = 0.0 * f.J
+            seen["values"] = pb.layout.evaluator(ufl.as_vector(
+                [f.J, f.Y_local + zero, f.material.d + zero,
+                 m.breaking_weight_of(f.material) + zero, ufl.tr(f.F.T * f.F)]))
+            seen["x"] = pb.layout.evaluator(ufl.SpatialCoordinate(pb.mesh))
+        n = pb.layout.num_owned_cells * pb.layout.points_per_cell
+        v, X = seen["values"]()[:n], seen["x"]()[:n]
+        nan = np.flatnonzero(~np.isfinite(v[:, 1]))
+        rows = COMM.gather([(*X[i, :2], *v[i]) for i in nan[:50]], root=0)
+        if COMM.rank == 0:
+            print(f"NaN residual at t = {float(f.t.value):.6f} s, dt = {float(f.dt.value):.3g} s",
+                  flush=True)
+            for r in sorted((r for rr in rows for r in rr), key=lambda r: r[2])[:12]:
+                print(f"  x = ({r[0]:.4f}, {r[1]:.4f}) J = {r[2]:.4g} Y = {r[3]} "
+                      f"d/d_cri = {r[4] / m.critical_damage:.5f} w = {r[5]:.3f} I1 = {r[6]:.4g}",
+                      flush=True)
+    solver_module.NonlinearSolver._residual = patched
+
+
+def main():
+    case = make_case()
+    if env("ANY_PARAMETERS"):
+        import clot_fenicsx.checkpoint as ck
+        ck.fingerprint_differences = lambda *a, **k: []
+    alpha, ybar_limit = float(env("STEP_LIMIT", "0")), float(env("YBAR_LIMIT", "0"))
+    if alpha > 0 or ybar_limit > 0:
+        after_build(lambda pb: step_limiter(pb, alpha, ybar_limit))
+    if env("LAGGED_HANDOVER"):
+        lagged_handover()
+    if float(env("ERODE_WEIGHT", "0")) > 0:
+        erosion(float(env("ERODE_WEIGHT")))
+    if int(env("NAN_CAPTURE", "0")):
+        box = {}
+        after_build(lambda pb: box.update(pb=pb))
+        nan_capture(int(env("NAN_CAPTURE")), box)
+    policy = CheckpointPolicy(every_steps=None,
+                              every_minutes=float(env("CHECKPOINT_MINUTES", "5")))
+    r = driver.run_case(case, env("OUT", "out/crawl"), COMM, checkpoint=policy,
+                        resume=bool(env("RESUME")),
+                        progress={"interval": 30.0, "every_step": True})
+    if COMM.rank == 0:
+        print("status:", r.status, r.failure or "")
+
+
+if __name__ == "__main__":
+    main()
