@@ -11,7 +11,8 @@ repository root, e.g. from rest to a checkpoint near the crawl, then a candidate
 
 Environment: OUT (folder), RESUME=1 (continue from OUT's checkpoint), ANY_PARAMETERS=1
 (accept a checkpoint written with other parameters), PARAMS="name=value,..." (parameter
-overrides), PETSC="option=value,..." (solver options), CHECKPOINT_MINUTES (default 5);
+overrides), PETSC="option=value,..." (solver options), MESH="h_min=0.1,..." (mesh options of
+meshes.build("single_edge_crack", resolution="paper")), CHECKPOINT_MINUTES (default 5);
 candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
 cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), LAGGED_HANDOVER=1 (the nonlocal source's
 breaking weight at the committed damage), ERODE_WEIGHT=w (hold the displacement dofs whose
@@ -50,6 +51,7 @@ def value(v):
 
 def make_case():
     cfg = sent.settings(False)
+    cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
     case = to_separation(sent._case("fibrin_high", "high", "high", sent.RATE_10_MM_PER_MIN,
                                     cfg, cfg["u_end"], cfg["stop_drop"], ()))
     over = {k: value(v) for k, v in pairs(env("PARAMS"))}
