@@ -103,17 +103,20 @@ def step_limiter(pb, alpha, ybar_limit):
 
 
 def lagged_handover():
+    """ClotModel.nonlocal_source with its breaking weight at the committed damage d_n."""
     from clot_fenicsx.constitutive import clot
 
-    def nonlocal_source(self, s, guard):  # ClotModel.nonlocal_source, weight at d_n
-        Y, Y_sat, delta = self.local_driving_force(s), self.saturated_driving_force, 0.05
-        smooth = Y - (Y - Y_sat + delta) ** 2 / (4.0 * delta)
-        capped = ufl.conditional(ufl.ge(Y, Y_sat + delta), Y_sat,
-                                 ufl.conditional(ufl.gt(Y, Y_sat - delta), smooth, Y))
-        w = self.breaking_weight(s.d_switch, self.switches_of(s)[1])
-        Y = ufl.conditional(ufl.ge(w, 1.0), Y_sat, (1.0 - w) * capped + w * Y_sat)
-        return Y + guard * ufl.sqrt(ufl.det(s.F) - self.fibrin.J_cp)
-    clot.ClotModel.nonlocal_source = nonlocal_source
+    source = clot.ClotModel.nonlocal_source
+
+    def patched(self, s, guard):
+        # shadow the method on the instance while the source is built, then restore it
+        self.breaking_weight_of = lambda st: self.breaking_weight(st.d_switch,
+                                                                  self.switches_of(st)[1])
+        try:
+            return source(self, s, guard)
+        finally:
+            del self.breaking_weight_of
+    clot.ClotModel.nonlocal_source = patched
 
 
 def erosion(weight):
