@@ -16,7 +16,8 @@
 #   /etc/pip.conf and the CA bundle /etc/ssl/certs/ca-certificates.crt.
 # * A clean checkout of HEAD (git archive: no .venv, no .jit-cache, no uncommitted change) is
 #   unpacked to /work/clot-fenicsx inside, and `bash scripts/setup.sh && bash scripts/test.sh`
-#   runs there with a minimal environment (no host variable naming a host path leaks in).
+#   runs there with a minimal environment (no host variable naming a host path leaks in;
+#   CLOT_FENICSX_QUICK_DEMOS, the quick demos whose tests run, is passed through).
 # * Cross-version records (tests/cross_version.py): the host's .cross-version/*.json are
 #   copied in before the tests (so the lane compares its numbers with the host's) and the
 #   lane's record is copied back to the host's .cross-version/ afterwards.
@@ -42,7 +43,7 @@ while [ $# -gt 0 ]; do
     --release) RELEASE=${2:-}; shift 2 ;;
     --release=*) RELEASE=${1#*=}; shift ;;
     --build-only) BUILD_ONLY=1; shift ;;
-    -h|--help) sed -n '2,27p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,25p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) PYTEST_ARGS+=("$1"); shift ;;
   esac
 done
@@ -136,6 +137,7 @@ in_chroot() {  # in_chroot ROOTFS COMMAND: run a bash command with a minimal env
   chroot "$rootfs" /usr/bin/env -i \
     PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8 \
     TERM="${TERM:-dumb}" CI="${CI:-}" DEBIAN_FRONTEND=noninteractive \
+    CLOT_FENICSX_QUICK_DEMOS="${CLOT_FENICSX_QUICK_DEMOS:-}" \
     /bin/bash -c "$*"
 }
 

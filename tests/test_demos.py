@@ -4,6 +4,8 @@ on them.
 Each quick demo runs once per session (module fixtures), serially: under ``mpirun -n 2`` the
 whole set would double the CI time, so these tests are ``skip_in_parallel`` (every demo is
 also run with ``mpirun -n 2 .venv/bin/clot-fenicsx demo NAME --quick``, see README "Demos").
+``CLOT_FENICSX_QUICK_DEMOS`` selects the demos whose tests run (default all); CI gives each
+of its two lanes half of them.
 Asserted, as in the paper:
 
 * plate with a hole (Figs. 10-12): the peak forces of the three meshes lie within 5 % of each
@@ -35,7 +37,28 @@ from clot_fenicsx.studies import DEMOS, run_demo
 demo = pytest.mark.skip_in_parallel
 
 
+#: the quick demos whose tests run here: ``CLOT_FENICSX_QUICK_DEMOS`` (comma-separated demo
+#: names), unset or empty = all. CI (``.ci/run``) splits them between its two lanes, so that
+#: each demo runs once per CI run and neither lane carries all of them.
+QUICK_DEMOS_VARIABLE = "CLOT_FENICSX_QUICK_DEMOS"
+
+
+def selected_demos(value: str | None) -> set[str]:
+    """The demo names a ``CLOT_FENICSX_QUICK_DEMOS`` value selects (all for None or empty)."""
+    if not value or not value.strip():
+        return set(DEMOS)
+    names = {v.strip() for v in value.split(",") if v.strip()}
+    unknown = sorted(names - set(DEMOS))
+    if unknown:
+        raise ValueError(f"{QUICK_DEMOS_VARIABLE}={value!r}: unknown demo(s) {unknown}; "
+                         f"allowed: comma-separated names of {sorted(DEMOS)}, or unset for all")
+    return names
+
+
 def _run(name, tmp_path_factory, plots=True):
+    if name not in selected_demos(os.environ.get(QUICK_DEMOS_VARIABLE)):
+        pytest.skip(f"quick demo {name!r} not in {QUICK_DEMOS_VARIABLE}="
+                    f"{os.environ[QUICK_DEMOS_VARIABLE]!r} (CI runs it in its other lane)")
     out = tmp_path_factory.mktemp(name.replace("-", "_"))
     summary = run_demo(name, quick=True, out=out, plots=plots)
     return summary, out
@@ -401,3 +424,26 @@ def test_log_log_slope_and_its_standard_error():
     assert err == pytest.approx(np.sqrt(ssr / 1 / np.sum((x - x.mean()) ** 2)))
     assert 0.05 < err < 0.2
     assert np.isnan(log_log_slope([1.0, 2.0], [1.0, 3.0])[1])
+
+
+def test_quick_demo_selection_names_what_is_wrong():
+    assert selected_demos(None) == set(DEMOS) == selected_demos(" ")
+    assert selected_demos("plate-hole, mixed-mode") == {"plate-hole", "mixed-mode"}
+    with pytest.raises(ValueError, match=r"unknown demo\(s\) \['plate'\].*allowed"):
+        selected_demos("plate,mixed-mode")
+
+
+def test_ci_lanes_split_the_quick_demos_without_gap_or_overlap():
+    """.ci/run gives each lane a share of the quick demos: together every demo, none twice."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / ".ci" / "run").read_text()
+    shares = {}
+    for lane in ("HOST", "CHROOT"):
+        values = [line.split("=", 1)[1].strip().strip("\"'") for line in text.splitlines()
+                  if line.startswith(f"{lane}_QUICK_DEMOS=")]
+        assert len(values) == 1, f"{lane}_QUICK_DEMOS= not set once in .ci/run"
+        shares[lane] = selected_demos(values[0])
+        assert shares[lane] != set(DEMOS), f"{lane} lane runs every demo"
+    assert shares["HOST"] | shares["CHROOT"] == set(DEMOS)
+    assert not shares["HOST"] & shares["CHROOT"]
