@@ -50,9 +50,34 @@ reference form is the exact variation of Pi_c (no d(da)/du terms). Frictionless:
 is along n, so it has no tangential part and no moment about the pin centre; the force of a
 pin on the specimen passes through the pin's centre.
 
-The tangent switch is ``conditional(g <= 0, ...)``: the tangent of a point with g = 0 exactly
-(a fitted pin at rest) is the penalty stiffness, so the first Newton iteration sees both pins
-as (bilateral) springs and the Jacobian is regular; the pressure there is 0.
+Smoothing
+---------
+The Macaulay bracket makes the residual only piecewise smooth: its tangent jumps from epsilon
+to 0 where a point's gap changes sign. With a fitted pin the contact boundary lies near the
+hole's equator, where the gap is flat in the direction of the pull (it changes at second
+order), so Newton iterates flip the status of those points back and forth and stagnate.
+Measured on the single-edge specimen with h_min = 0.085 mm and the full model (53k DOFs):
+every solve of the first step failed with the plain bracket, down to dt = 2e-4 s after twelve
+cut-backs, the residual's largest entries at the fixture hole's equator and the contact
+length of that pin jumping between 13.5 and 16.8 mm over the iterations. The pressure law is
+therefore rounded over |g| < delta (default; ``smoothing`` = s):
+
+    lambda_N = epsilon <-g>                        for |g| >= delta,
+    lambda_N = epsilon (delta - g)^2 / (4 delta)   for |g| < delta,
+    delta = s E_ref / epsilon = s h / kappa        (default s = 0.01: 6e-5 mm for h = 0.6 mm),
+
+C1 (the parabola meets the ramp with its slope at both ends), never below the plain penalty,
+and the plain one outside the band; it is the variation of a C2 energy, so the Jacobian is
+still exact. With it the same step converges at dt = 1.5 s with no cut-back. Its price: at
+g = 0 the pressure is epsilon delta / 4 = s E_ref / 4 (a fitted pin at rest presses on its
+hole with 0.25 % of E_ref until the hole has opened by about delta), and a pin with clearance
+starts to push delta before it touches. On the quick single-edge specimen (same steps) the
+force rises by 0.48 % at 0.031 mm of grip travel, 0.02 % at 0.25 mm and 2e-6 relative at 1 mm.
+``smoothing = 0`` restores the plain bracket.
+
+The tangent at g = 0 is epsilon / 2 (with ``smoothing = 0``: the switch is ``conditional(g <=
+0, ...)``, so epsilon): a fitted pin at rest is a (bilateral) spring in the first Newton
+iteration and the Jacobian is regular.
 
 Penalty
 -------
@@ -61,17 +86,17 @@ E_ref = :func:`reference_modulus` of the model (small-strain Young's modulus; gi
 or ``penalty`` to override). The penetration is then p / epsilon = (p / E_ref) h / kappa: a
 fraction 1/kappa of an element size times the contact strain p / E_ref, i.e. an extra
 compliance of relative size ~ h / (kappa R) next to that of the material around the hole.
-Measured (tests/test_contact.py; plate, R = 2 mm, h = 0.45 mm, E_ref = 2.9 MPa, pin travel
-0.01 mm): kappa = 10 / 100 / 1000 give penetrations at the quadrature points of 5.3e-5 /
-5.6e-6 / 5.8e-7 mm (epsilon times penetration, the peak pressure, stays at 3.5-3.8e-3 MPa)
-and forces 0.012686 / 0.012763 / 0.012770 N/mm: with kappa = 100 (default) the penetration is
-0.06 % of the travel and the force 0.07 % below its epsilon -> infinity limit. At the P2 nodes
-the penetration stays ~1.5e-5 mm whatever epsilon: the quadratic trace bulges between the two
-quadrature points of a facet (a discretisation error, not a penalty one). Newton: the first
-step from rest needs 7-15 iterations (the active set is found), later steps 2-3 (neo-Hookean)
-with the extrapolated predictor; kappa = 1e4 made the backtracking line search stagnate on
-the active-set changes, so a larger penalty is not free. An augmented-Lagrangian update was
-not needed at this accuracy.
+Measured with the plain penalty (``smoothing = 0``, below; tests/test_contact.py; plate, R = 2
+mm, h = 0.45 mm, E_ref = 2.9 MPa, pin travel 0.01 mm): kappa = 10 / 100 / 1000 give
+penetrations at the quadrature points of 5.3e-5 / 5.6e-6 / 5.8e-7 mm (epsilon times
+penetration, the peak pressure, stays at 3.5-3.8e-3 MPa) and forces 0.012686 / 0.012763 /
+0.012770 N/mm: with kappa = 100 (default) the penetration is 0.06 % of the travel and the force
+0.07 % below its epsilon -> infinity limit. At the P2 nodes the penetration stays ~1.5e-5 mm
+whatever epsilon: the quadratic trace bulges between the two quadrature points of a facet (a
+discretisation error, not a penalty one). Newton: the first step from rest needs 7-15
+iterations (the active set is found), later steps 2-3 (neo-Hookean) with the extrapolated
+predictor; kappa = 1e4 made the backtracking line search stagnate on the active-set changes, so
+a larger penalty is not free. An augmented-Lagrangian update was not needed at this accuracy.
 
 Rigid-body modes
 ----------------
@@ -104,16 +129,31 @@ from mpi4py import MPI
 from . import compat
 from .boundary import check_group
 
-__all__ = ["DEFAULT_PENALTY_FACTOR", "RigidPin", "reference_modulus"]
+__all__ = ["DEFAULT_PENALTY_FACTOR", "DEFAULT_SMOOTHING", "RigidPin", "penalty_pressure",
+           "reference_modulus"]
 
 #: kappa in the default penalty epsilon = kappa E_ref / h.
 DEFAULT_PENALTY_FACTOR = 100.0
+
+#: s of the smoothed penalty: the law is rounded over |g| < delta = s E_ref / epsilon.
+DEFAULT_SMOOTHING = 0.01
 
 # relative difference of pin and hole radii below which the pin fills the hole (no clearance)
 _FIT_TOL = 1e-9
 
 # t_stop of a pin without target: no stop (a finite value, so that no inf enters the kernels)
 _NEVER = 1e30
+
+
+def penalty_pressure(g, epsilon, delta):
+    """Nominal contact pressure (UFL) at the gap ``g``: epsilon <-g> for ``delta`` = 0, else
+    the smoothed law epsilon (delta - g)^2 / (4 delta) for |g| < delta, the same ramp
+    outside (module docstring, "Smoothing")."""
+    if isinstance(delta, (int, float)) and delta == 0:
+        return ufl.conditional(ufl.le(g, 0.0), -epsilon * g, 0.0)
+    return ufl.conditional(
+        ufl.le(g, -delta), -epsilon * g,
+        ufl.conditional(ufl.lt(g, delta), epsilon * (delta - g) ** 2 / (4.0 * delta), 0.0))
 
 
 def reference_modulus(model) -> float:
@@ -160,6 +200,9 @@ class RigidPin:
             problem's model.
         hole_radius: radius of the hole, mm; None: measured from the group's vertices.
         quadrature_degree: of the contact integral; None: that of the problem's ``ds``.
+        smoothing: s of the smoothed penalty (module docstring, "Smoothing"): the pressure
+            law is rounded over gaps |g| < delta = s E_ref / epsilon; 0: the plain Macaulay
+            bracket.
     """
 
     group: str | tuple
@@ -172,6 +215,7 @@ class RigidPin:
     modulus: float | None = None
     hole_radius: float | None = None
     quadrature_degree: int | None = None
+    smoothing: float = DEFAULT_SMOOTHING
     _built: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -198,6 +242,10 @@ class RigidPin:
         if self.hole_radius is not None and self.radius > self.hole_radius:
             raise ValueError(f"RigidPin on {self.group!r}: radius = {self.radius} mm exceeds "
                              f"hole_radius = {self.hole_radius} mm (interference fit)")
+        if not (math.isfinite(self.smoothing) and 0.0 <= self.smoothing <= 1.0):
+            raise ValueError(f"RigidPin on {self.group!r}: smoothing = {self.smoothing!r} must "
+                             "be in [0, 1] (0: the plain penalty; default "
+                             f"{DEFAULT_SMOOTHING})")
         if self.quadrature_degree is not None and self.quadrature_degree < 1:
             raise ValueError(f"RigidPin on {self.group!r}: quadrature_degree = "
                              f"{self.quadrature_degree} must be >= 1")
@@ -270,11 +318,9 @@ class RigidPin:
             # that g = 0 exactly at rest and the tangent there is the penalty stiffness
             r_hole = float(self.radius)
         h = _mean_facet_length(mesh, facets)
-        if self.penalty is not None:
-            eps = float(self.penalty)
-        else:
-            E = self.modulus if self.modulus is not None else reference_modulus(forms.model)
-            eps = self.penalty_factor * E / h
+        E = self.modulus if self.modulus is not None else reference_modulus(forms.model)
+        eps = float(self.penalty) if self.penalty is not None else self.penalty_factor * E / h
+        delta = self.smoothing * E / eps
 
         # everything that a user may change is a Constant: one kernel for every pin
         c0 = fem.Constant(mesh, np.array(self.centre, dtype=np.float64))
@@ -290,7 +336,7 @@ class RigidPin:
         dist = ufl.sqrt(ufl.dot(d, d))
         D0 = X - c0
         g = dist - R - (ufl.sqrt(ufl.dot(D0, D0)) - R_hole)
-        pressure = ufl.conditional(ufl.le(g, 0.0), -epsilon * g, 0.0)
+        pressure = penalty_pressure(g, epsilon, fem.Constant(mesh, delta) if delta > 0 else 0.0)
         normal = d / dist
         ds = forms.ds
         if self.quadrature_degree is not None:

@@ -23,6 +23,9 @@ permeability so large and faces drained that p ~ 0: a plain hyperelastic solid).
   x forces vanish, because each frictionless pin force passes through its pin's centre (a
   sticking pin could carry a moment and with it an x force pair).
 * the full ClotModel on the same two-pin specimen at the paper's grip speed (10 mm/min).
+* the smoothed penalty (the default): C1, the plain ramp outside |g| < delta; it lets the
+  first step of a finer single-edge mesh converge where the plain penalty stagnates.
+(a) and (c) test the plain penalty (``smoothing=0``), (a) also the default's offset from it.
 """
 
 from __future__ import annotations
@@ -40,7 +43,12 @@ from petsc4py import PETSc
 from clot_fenicsx import compat
 from clot_fenicsx.boundary import BoundaryConditionError, Displacement, Drained
 from clot_fenicsx.constitutive import ClotModel, NeoHookeanSolid
-from clot_fenicsx.contact import DEFAULT_PENALTY_FACTOR, RigidPin, reference_modulus
+from clot_fenicsx.contact import (
+    DEFAULT_PENALTY_FACTOR,
+    RigidPin,
+    penalty_pressure,
+    reference_modulus,
+)
 from clot_fenicsx.parameters import preset
 from clot_fenicsx.simulation import CoupledProblem, Simulation, TimeStepping
 from meshes import single_edge_crack
@@ -183,7 +191,7 @@ DELTA = 0.01  # mm, pin travel of the small-deformation comparison
 
 @pytest.fixture(scope="module")
 def small_pull(plate):
-    pin = RigidPin(HOLE, CENTRE, R, velocity=(0.0, DELTA))
+    pin = RigidPin(HOLE, CENTRE, R, velocity=(0.0, DELTA), smoothing=0.0)  # plain penalty
     pb = pin_problem(plate, pin, "pin_a_")
     records = run(pb, 1.0, 1.0)
     return pin, pb, records
@@ -208,6 +216,14 @@ def test_pin_force_matches_frictionless_prescribed_displacement(plate, small_pul
     assert F_pin + edge_reaction(pb, "bottom", 1) == pytest.approx(0.0, abs=1e-10 * F_pin)
     fx, fy = pin.force_vector(pb)
     assert fy == F_pin and abs(fx) < 1e-3 * fy  # the plate is symmetric about x = 5
+    # the default smoothed penalty: a little stiffer (it pushes from g < delta on, also where
+    # the sides of the hole lift off), measured +0.12 % of the reference here
+    smooth = RigidPin(HOLE, CENTRE, R, velocity=(0.0, DELTA))
+    pb_s = pin_problem(plate, smooth, "pin_a_smooth_")
+    run(pb_s, 1.0, 1.0)
+    print(f"with smoothing {smooth.smoothing}: force / plain penalty's = "
+          f"{smooth.force(pb_s) / F_pin:.6f}")
+    assert 1.0 < smooth.force(pb_s) / F_pin < 1.003
 
 
 def test_bonded_half_circle_is_not_the_frictionless_pin(plate, small_pull):
@@ -241,6 +257,8 @@ def test_no_force_before_contact_and_target_stop(plate):
     free = speed * h["t"] <= clearance + 1e-12
     print("t, travel, force:", [(t, round(d, 3), f) for t, d, f in
                                 zip(h["t"], h["displacement"], h["force"])])
+    # (the smoothed penalty pushes from g < delta = 6e-6 mm on; at t = 2 s the gap is 0 only
+    # at the top of the hole, and above delta at every quadrature point)
     assert free.sum() == 4 and np.all(h["force"][free] == 0.0)
     assert np.all(np.asarray(u_max)[free] == 0.0)
     touching = ~free
@@ -260,7 +278,8 @@ def test_penetration_decreases_as_one_over_penalty(plate, small_pull):
         if kappa == DEFAULT_PENALTY_FACTOR:
             pin, pb, _ = small_pull
         else:
-            pin = RigidPin(HOLE, CENTRE, R, velocity=(0.0, DELTA), penalty_factor=kappa)
+            pin = RigidPin(HOLE, CENTRE, R, velocity=(0.0, DELTA), penalty_factor=kappa,
+                           smoothing=0.0)  # the plain penalty, as small_pull's
             pb = pin_problem(plate, pin, f"pin_c{int(kappa)}_")
             run(pb, 1.0, 1.0)
         results.append((pin.penalty_value(pb), pin.penetration(pb), pin.force(pb),
@@ -367,3 +386,60 @@ def test_rigid_pin_input_checks(plate):
         problem(RigidPin(HOLE, (5.0, 14.1), R))
     with pytest.raises(ValueError, match="interference"):
         problem(RigidPin(HOLE, CENTRE, 1.01 * R))
+
+
+# --- smoothing of the penalty --------------------------------------------------------------------
+
+def _pressure_of_gap(a, b, n, epsilon, delta):
+    """{g: (p, dp/dg)} of penalty_pressure at the n + 1 gaps linspace(a, b) (the vertices of
+    a 1D mesh whose x is the gap)."""
+    from dolfinx import mesh as dmesh
+
+    msh = dmesh.create_interval(MPI.COMM_SELF, n, [a, b])
+    g = ufl.SpatialCoordinate(msh)[0]
+    p = penalty_pressure(g, epsilon, fem.Constant(msh, delta))
+    expr = compat.expression(ufl.as_vector([g, p, ufl.grad(p)[0]]), np.array([[0.0], [1.0]]))
+    values = compat.evaluate_expression_on_cells(expr, mesh=msh).reshape(-1, 3)
+    return {round(v[0] / delta, 6): (v[1], v[2]) for v in values}
+
+
+@pytest.mark.skip_in_parallel
+def test_smoothed_penalty_is_c1_and_exact_outside_its_width():
+    """penalty_pressure: the ramp epsilon <-g> outside |g| < delta, inside a parabola that
+    meets it with the same slope at both ends (C1), epsilon delta / 4 at g = 0."""
+    eps, delta = 3.0, 1e-3
+    at = _pressure_of_gap(-5e-3, 4e-3, 18, eps, delta)  # gaps in steps of delta / 2
+    keys = sorted(at)
+    p = np.array([at[k][0] for k in keys])
+    g = np.array(keys) * delta
+    assert at[-5.0] == pytest.approx((eps * 5e-3, -eps))  # the plain ramp
+    assert at[-1.0] == pytest.approx((eps * delta, -eps))  # C1 where the parabola starts
+    assert at[0.0] == pytest.approx((eps * delta / 4, -eps / 2))
+    assert at[1.0][0] == pytest.approx(0.0, abs=1e-12) and at[1.0][1] == pytest.approx(
+        0.0, abs=1e-9)
+    assert at[4.0] == (0.0, 0.0)
+    assert np.all(np.diff(p) <= 0)  # more penetration, more pressure
+    assert np.all(p >= eps * np.maximum(-g, 0) - 1e-15)  # never below the plain penalty
+
+
+@pytest.mark.skip_in_parallel
+def test_fitted_pins_take_the_first_step_on_a_finer_hole_mesh():
+    """The single-edge specimen with h_min = 0.085 mm (53k DOFs), the full model, both pins
+    fitted, the first 0.25 mm of grip travel at 10 mm/min in one step. With the plain penalty
+    (smoothing = 0) Newton stagnates on the contact status of the points at the fixture
+    hole's equator, where the gap is flat in the pull: every solve of step 1 fails, down to
+    dt = 0.023 s after six cut-backs (|R| 1.5e-5 after 8 iterations; measured with dolfinx
+    0.5). With the default smoothing it converges at dt = 1.5 s without a cut-back (24 Newton
+    iterations over the staggered passes), F = 0.005447 N."""
+    spec = single_edge_crack.build(WORLD, h_min=0.085, h_max=1.0)
+    load, fixture = two_pins(spec, speed=1.0 / 6.0)
+    pb = CoupledProblem(spec.mesh, spec.facet_tags, spec.boundary_groups,
+                        ClotModel(preset("high")), [], reaction=load, extra_terms=[load, fixture],
+                        thickness=spec.thickness, prefix="pin_fine_",
+                        petsc_options={"snes_max_it": 8})
+    records = run(pb, 1.5, 1.5)
+    print("force", records[-1].force, "Newton iterations", records[-1].snes_iterations,
+          "rejected attempts", records[-1].rejected_attempts)
+    assert len(records) == 1 and records[0].t == 1.5 and records[0].rejected_attempts <= 1
+    assert records[0].force == pytest.approx(0.005447, rel=2e-3)
+    check_two_pin_equilibrium(load, fixture, pb)

@@ -231,8 +231,7 @@ def _conditions(case: dict):
             elif kind == "traction":
                 conditions.append(Traction(g, tuple(bc["vector"]), bc["ramp_time"]))
             elif kind == "pin":
-                extra = ({} if bc["penalty_factor"] is None
-                         else {"penalty_factor": bc["penalty_factor"]})
+                extra = {k: bc[k] for k in ("penalty_factor", "smoothing") if bc[k] is not None}
                 pins[g] = RigidPin(g, tuple(bc["centre"]), bc["radius"],
                                    velocity=tuple(bc["velocity"]), target=bc["target"], **extra)
     return conditions, pins

@@ -54,6 +54,10 @@ def unit_left_open(v):
     return None if 0 < v <= 1 else "must lie in (0, 1]"
 
 
+def unit_closed(v):
+    return None if 0 <= v <= 1 else "must lie in [0, 1]"
+
+
 def one_of(*choices):
     return lambda v: None if v in choices else f"must be one of {', '.join(map(repr, choices))}"
 
@@ -148,6 +152,8 @@ BC_TYPES: dict[str, dict[str, Key]] = {
         "velocity": Key("pair", [0.0, 0.0], None, "mm/s, pin velocity"),
         "target": Key("float", None, positive, "mm, travel after which the pin stops"),
         "penalty_factor": Key("float", None, positive, "contact penalty factor"),
+        "smoothing": Key("float", None, unit_closed, "smoothing of the contact penalty "
+                         "(0: plain; default 0.01, clot_fenicsx/contact.py)"),
     },
 }
 
