@@ -141,6 +141,8 @@ BAD_INPUTS = {
                     ["TOML syntax error", "line"]),
     "unknown linear solver": (STRIP, ['solver.linear_solver="umfpack"'],
                               ["linear_solver = 'umfpack'", "mumps"]),
+    "pin smoothing out of range": (example_text("sent"), ["bc.1.smoothing=2.0"],
+                                   ["'smoothing' = 2.0", "must lie in [0, 1]"]),
 }
 
 
@@ -406,3 +408,16 @@ checkpoint_minutes = 0
         np.testing.assert_allclose(hist["displacement"], [0.1, 0.2])
         assert 0 < hist["force"][0] < hist["force"][1]
         assert not (out / "checkpoint").exists()
+
+
+def test_pin_keys_reach_the_pins():
+    """[[bc]] type = "pin": penalty_factor and smoothing go to the RigidPin, the rest default."""
+    from clot_fenicsx.casefile import loads
+    from clot_fenicsx.casefile.build import _conditions
+    from clot_fenicsx.contact import DEFAULT_PENALTY_FACTOR, DEFAULT_SMOOTHING
+
+    case = loads(example_text("sent"), overrides=("bc.1.smoothing=0.0", "bc.1.penalty_factor=50"))
+    _, pins = _conditions(case)
+    assert (pins["load_hole"].smoothing, pins["load_hole"].penalty_factor) == (0.0, 50.0)
+    assert (pins["fixture_hole"].smoothing, pins["fixture_hole"].penalty_factor) == (
+        DEFAULT_SMOOTHING, DEFAULT_PENALTY_FACTOR)
