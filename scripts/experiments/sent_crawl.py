@@ -3,7 +3,8 @@
 Runs the high-fibrin case of ``clot-fenicsx demo sent-fibrin`` (paper resolution, to
 separation) alone, with checkpoints, and patches in the candidates that docs/fracture.md
 ("The single-edge specimen at the paper's resolution") reports on. Run on 2 ranks from the
-repository root, e.g. from rest to a checkpoint near the crawl, then a candidate from a copy:
+repository root (or serially: a checkpoint resumes only on the number of ranks that wrote
+it), e.g. from rest to a checkpoint near the crawl, then a candidate from a copy:
 
     mpirun -n 2 .venv/bin/python scripts/experiments/sent_crawl.py          # OUT=out/crawl
     cp -r out/crawl out/erode
@@ -32,7 +33,7 @@ from mpi4py import MPI
 
 from clot_fenicsx import compat, driver, simulation
 from clot_fenicsx import solver as solver_module
-from clot_fenicsx.checkpoint import CheckpointPolicy
+from clot_fenicsx.checkpoint import CheckpointPolicy, Interrupted
 from clot_fenicsx.studies import sent
 from clot_fenicsx.studies.common import to_separation
 
@@ -208,9 +209,14 @@ def main():
         nan_capture(int(env("NAN_CAPTURE")), box)
     policy = CheckpointPolicy(every_steps=None,
                               every_minutes=float(env("CHECKPOINT_MINUTES", "5")))
-    r = driver.run_case(case, env("OUT", "out/crawl"), COMM, checkpoint=policy,
-                        resume=bool(env("RESUME")),
-                        progress={"interval": 30.0, "every_step": True})
+    try:
+        r = driver.run_case(case, env("OUT", "out/crawl"), COMM, checkpoint=policy,
+                            resume=bool(env("RESUME")),
+                            progress={"interval": 30.0, "every_step": True})
+    except Interrupted as stop:  # SIGTERM: the checkpoint holds the curve (driver.pkl)
+        if COMM.rank == 0:
+            print("status: interrupted,", stop)
+        return
     if COMM.rank == 0:
         print("status:", r.status, r.failure or "")
 
