@@ -1,10 +1,11 @@
 """Research script, not part of the package: the paper-resolution single-edge crawl.
 
-Runs the high-fibrin case of ``clot-fenicsx demo sent-fibrin`` (paper resolution, to
-separation) alone, with checkpoints, and patches in the candidates that docs/fracture.md
-("The single-edge specimen at the paper's resolution") reports on. Run on 2 ranks from the
-repository root (or serially: a checkpoint resumes only on the number of ranks that wrote
-it), e.g. from rest to a checkpoint near the crawl, then a candidate from a copy:
+Runs the high-fibrin case (FIBRIN=low / middle for the others) of ``clot-fenicsx demo sent-
+fibrin`` (paper resolution, to separation) alone, with checkpoints, and patches in the
+candidates that docs/fracture.md ("The single-edge specimen at the paper's resolution") reports
+on. Run on 2 ranks from the repository root (or serially: a checkpoint resumes only on the
+number of ranks that wrote it), e.g. from rest to a checkpoint near the crawl, then a candidate
+from a copy:
 
     mpirun -n 2 .venv/bin/python scripts/experiments/sent_crawl.py          # OUT=out/crawl
     cp -r out/crawl out/erode
@@ -53,7 +54,8 @@ def value(v):
 def make_case():
     cfg = sent.settings(False)
     cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
-    case = to_separation(sent._case("fibrin_high", "high", "high", sent.RATE_10_MM_PER_MIN,
+    fibrin = env("FIBRIN", "high")
+    case = to_separation(sent._case(f"fibrin_{fibrin}", fibrin, fibrin, sent.RATE_10_MM_PER_MIN,
                                     cfg, cfg["u_end"], cfg["stop_drop"], ()))
     over = {k: value(v) for k, v in pairs(env("PARAMS"))}
     petsc = dict(case.petsc_options or {}, **dict(pairs(env("PETSC"))))
