@@ -1,7 +1,7 @@
 """Research script, not part of the package: the paper-resolution single-edge crawl.
 
-Runs the high-fibrin case (FIBRIN=low / middle for the others) of ``clot-fenicsx demo sent-
-fibrin`` (paper resolution, to separation) alone, with checkpoints, and patches in the
+Runs the high-fibrin case (FIBRIN=low / middle for the others) of ``clot-fenicsx demo
+sent-fibrin`` (paper resolution, to separation) alone, with checkpoints, and patches in the
 candidates that docs/fracture.md ("The single-edge specimen at the paper's resolution") reports
 on. Run on 2 ranks from the repository root (or serially: a checkpoint resumes only on the
 number of ranks that wrote it), e.g. from rest to a checkpoint near the crawl, then a candidate
