@@ -57,7 +57,7 @@ to 0 where a point's gap changes sign. With a fitted pin the contact boundary li
 hole's equator, where the gap is flat in the direction of the pull (it changes at second
 order), so Newton iterates flip the status of those points back and forth and stagnate.
 Measured on the single-edge specimen with h_min = 0.085 mm and the full model (53k DOFs):
-every solve of the first step failed with the plain bracket, down to dt = 2e-4 s after twelve
+every solve of the first step failed with the plain bracket, down to dt = 3.7e-4 s after twelve
 cut-backs, the residual's largest entries at the fixture hole's equator and the contact
 length of that pin jumping between 13.5 and 16.8 mm over the iterations. The pressure law is
 therefore rounded over |g| < delta (default; ``smoothing`` = s):
@@ -68,7 +68,8 @@ therefore rounded over |g| < delta (default; ``smoothing`` = s):
 
 C1 (the parabola meets the ramp with its slope at both ends), never below the plain penalty,
 and the plain one outside the band; it is the variation of a C2 energy, so the Jacobian is
-still exact. With it the same step converges at dt = 1.5 s with no cut-back. Its price: at
+still exact. With it the same step converges: at dt = 1.5 s with no cut-back for the plain
+model, after 3 cut-backs (dt = 0.19 s) with the demos' softening control. Its price: at
 g = 0 the pressure is epsilon delta / 4 = s E_ref / 4 (a fitted pin at rest presses on its
 hole with 0.25 % of E_ref until the hole has opened by about delta), and a pin with clearance
 starts to push delta before it touches. On the quick single-edge specimen (same steps) the
@@ -315,12 +316,14 @@ class RigidPin:
                              f"hole radius {r_hole:.6g} mm (interference fit)")
         if abs(r_hole - self.radius) <= _FIT_TOL * r_hole:
             # a fitted pin: no clearance at all (not the round-off of the measured radius), so
-            # that g = 0 exactly at rest and the tangent there is the penalty stiffness
+            # that g = 0 exactly at rest and the tangent there is nonzero (epsilon / 2 smoothed)
             r_hole = float(self.radius)
         h = _mean_facet_length(mesh, facets)
-        E = self.modulus if self.modulus is not None else reference_modulus(forms.model)
+        E = None  # E_ref, needed by the default penalty and by the smoothing only
+        if self.penalty is None or self.smoothing > 0:
+            E = self.modulus if self.modulus is not None else reference_modulus(forms.model)
         eps = float(self.penalty) if self.penalty is not None else self.penalty_factor * E / h
-        delta = self.smoothing * E / eps
+        delta = self.smoothing * E / eps if self.smoothing > 0 else 0.0
 
         # everything that a user may change is a Constant: one kernel for every pin
         c0 = fem.Constant(mesh, np.array(self.centre, dtype=np.float64))
