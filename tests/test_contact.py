@@ -217,7 +217,8 @@ def test_pin_force_matches_frictionless_prescribed_displacement(plate, small_pul
     fx, fy = pin.force_vector(pb)
     assert fy == F_pin and abs(fx) < 1e-3 * fy  # the plate is symmetric about x = 5
     # the default smoothed penalty: a little stiffer (it pushes from g < delta on, also where
-    # the sides of the hole lift off), measured +0.12 % of the reference here
+    # the sides of the hole lift off); measured (dolfinx 0.5): 1.0028 x the plain penalty's
+    # force, 1.0012 x the frictionless reference (the plain one 0.9984)
     smooth = RigidPin(HOLE, CENTRE, R, velocity=(0.0, DELTA))
     pb_s = pin_problem(plate, smooth, "pin_a_smooth_")
     run(pb_s, 1.0, 1.0)
@@ -255,10 +256,12 @@ def test_no_force_before_contact_and_target_stop(plate):
     h = sim.history()
     assert h["displacement"] == pytest.approx(np.minimum(speed * h["t"], target), rel=1e-14)
     free = speed * h["t"] <= clearance + 1e-12
+    delta = pin.smoothing * reference_modulus(neo_hooke()) / pin.penalty_value(pb)
     print("t, travel, force:", [(t, round(d, 3), f) for t, d, f in
-                                zip(h["t"], h["displacement"], h["force"])])
-    # (the smoothed penalty pushes from g < delta = 6e-6 mm on; at t = 2 s the gap is 0 only
-    # at the top of the hole, and above delta at every quadrature point)
+                                zip(h["t"], h["displacement"], h["force"])],
+          f"smoothing width delta {delta:.2e} mm")
+    # (the smoothed penalty pushes from g < delta on; at t = 2 s the gap is 0 only at the top
+    # of the hole, and the force there is still exactly 0: no quadrature point has g < delta)
     assert free.sum() == 4 and np.all(h["force"][free] == 0.0)
     assert np.all(np.asarray(u_max)[free] == 0.0)
     touching = ~free
