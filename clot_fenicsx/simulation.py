@@ -9,8 +9,6 @@
             local return map at every quadrature point
         until the internal variables change less than ``stagger_tol``
         accept: commit the internal state, write the history row (and fields every N steps)
-    initial guess: the last increment extrapolated; where that is inadmissible (J <= J_cp,
-        NaN residual), the last accepted state
     on SNES divergence / return-map failure: restore the last accepted state, halve dt
         (``max_cutbacks`` times) before raising ``SimulationError`` naming step, time, reason
     after easy steps dt grows by ``growth`` up to ``dt_max``.
@@ -23,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +37,6 @@ from .stepping import (
     DAMAGED,
     HISTORY_COLUMNS,
     STEP_PARTS,
-    Attempt,
     OutputOptions,
     StepRecord,
     TimeStepping,
@@ -60,6 +58,28 @@ class StepInterrupted(Exception):
 #: how often one step is repeated with a smaller dt because its damage increment exceeded
 #: ``TimeStepping.damage_increment`` (each time dt shrinks to 0.25-0.8 of its value)
 MAX_DAMAGE_REPEATS = 8
+
+
+@dataclass
+class _Attempt:
+    """The accepted attempt of a step (Simulation._attempt_step)."""
+
+    its: int  # SNES iterations
+    passes: int  # staggered passes
+    dd: float  # largest damage increment
+    dt: float  # the time step taken
+    cut: int  # failed attempts before it (time-step cut-backs)
+    repeats: int  # attempts repeated for a too large damage increment
+    t0: float  # perf_counter at its start
+    rejected_time: float  # s, the cut and repeated attempts
+    rejected_iterations: int  # their Newton iterations
+    solves: list  # SNES iterations per solve
+    return_map_iterations: int
+    parts: dict  # s by STEP_PARTS
+
+    @property
+    def rejected(self) -> int:
+        return self.cut + self.repeats
 
 
 def _return_map_iterations(stats) -> int:
@@ -89,9 +109,6 @@ class Simulation:
         self.t, self.dt, self.step = 0.0, stepping.dt, 0
         self.segment = 0
         self.cutbacks = 0  # time-step cut-backs of this process's run (not checkpointed)
-        #: steps started from the last accepted state because the extrapolated guess was
-        #: inadmissible (this process's run, not checkpointed)
-        self.predictor_fallbacks = 0
         self.status = "not started"
         #: callable, collective, true when the run must stop now (checked before every
         #: staggered pass; e.g. a signal seen by any rank); None: never
@@ -144,33 +161,19 @@ class Simulation:
         if pb.state is not None:
             pb.state.rollback()
 
-    def _predict(self, dt: float) -> bool:
+    def _predict(self, dt: float) -> None:
         """Initial guess: linear extrapolation of the last two accepted solutions, then one
-        local update with it, so the first solve starts close to the converged state.
-        Returns whether it extrapolated; raises ReturnMapError if the guess is inadmissible."""
+        local update with it, so the first solve starts close to the converged state."""
         pb = self.problem
-        if self._w_prev is None or not self._dt_prev:
-            return False
-        pb.w.x.array[:] = pb.w_n.x.array + (dt / self._dt_prev) * (
-            pb.w_n.x.array - self._w_prev
-        )
-        pb.w.x.scatter_forward()
-        if pb.return_map is not None:
-            t0 = time.perf_counter()
-            try:
+        if self._w_prev is not None and self._dt_prev:
+            pb.w.x.array[:] = pb.w_n.x.array + (dt / self._dt_prev) * (
+                pb.w_n.x.array - self._w_prev
+            )
+            pb.w.x.scatter_forward()
+            if pb.return_map is not None:
+                t0 = time.perf_counter()
                 self._return_map_its += _return_map_iterations(pb.return_map.update())
-            finally:
                 self.timings["return_map"] += time.perf_counter() - t0
-        return True
-
-    def _unextrapolate(self, err: Exception) -> None:
-        """The extrapolated guess is inadmissible (J <= J_cp, NaN residual; e.g. at a running
-        crack tip): start from the last accepted state instead of cutting dt."""
-        self._restore()
-        self.predictor_fallbacks += 1
-        if self.comm.rank == 0:
-            log.info("step %d: extrapolated initial guess inadmissible (%s); starting from "
-                     "the last accepted state", self.step + 1, str(err)[:120])
 
     def try_step(self, t_new: float, dt: float):
         """Solve one step; returns (snes_iterations, stagger_passes) or raises."""
@@ -178,11 +181,7 @@ class Simulation:
         pb.forms.set_time(t_new, dt)
         pb.dirichlet.update(t_new)
         self._solves, self._return_map_its = [], 0
-        try:
-            extrapolated = self._predict(dt)
-        except ReturnMapError as err:
-            self._unextrapolate(err)
-            extrapolated = False
+        self._predict(dt)
         total_its = 0
         passes = 0
         # inexact passes (stagger_forcing): each pass reduces the residual by the factor
@@ -193,15 +192,10 @@ class Simulation:
         for passes in range(1, pb.max_stagger + 1):
             if self.interrupt is not None and self.interrupt():
                 raise StepInterrupted(f"step interrupted in pass {passes}")
-            try:
+            if forcing is None:
+                res = pb.solver.solve()
+            else:
                 res = pb.solver.solve(rtol=forcing, atol=tight)
-            except SolverError as err:
-                if not (extrapolated and passes == 1 and err.iterations == 0):
-                    raise
-                self._unextrapolate(err)
-                extrapolated = False
-                res = pb.solver.solve(rtol=forcing, atol=tight)
-            if forcing is not None:
                 if tight is None:
                     rtol, atol = pb.solver.tolerances
                     tight = max(atol, rtol * res.residual_norms[0])
@@ -259,7 +253,7 @@ class Simulation:
         return self.comm.allreduce(float(np.max(d, initial=0.0)), op=MPI.MAX)
 
     def accept(self, step, t, dt, its, passes, wall, attempt=None):
-        """Commit the step and record it; ``attempt``: the :class:`Attempt` that solved it
+        """Commit the step and record it; ``attempt``: the :class:`_Attempt` that solved it
         (rejected attempts, solves, return-map iterations, time parts)."""
         pb = self.problem
         share = self._damaged_share()
@@ -397,7 +391,7 @@ class Simulation:
     def _attempt_step(self, t, dt_try, step, dt_min):
         """Solve the step from t, cutting dt after a failure (at most ``max_cutbacks`` times,
         never below ``dt_min``) and repeating it with a smaller dt while the damage increment
-        exceeds its limit. Returns the accepted :class:`~clot_fenicsx.stepping.Attempt`; raises
+        exceeds its limit. Returns the accepted :class:`_Attempt`; raises
         :class:`SimulationError` (state rolled back to t) when the step cannot be solved,
         and lets :class:`StepInterrupted` through."""
         st = self.stepping
@@ -445,7 +439,7 @@ class Simulation:
                 rejected_time += time.perf_counter() - t0
                 continue
             c1 = self._counters()
-            return Attempt(its, passes, dd, dt_try, cut, repeats, t0, rejected_time,
+            return _Attempt(its, passes, dd, dt_try, cut, repeats, t0, rejected_time,
                             c0["newton"] - first["newton"], list(self._solves),
                             self._return_map_its, {k: c1[k] - c0[k] for k in STEP_PARTS})
 

@@ -121,10 +121,9 @@ _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinsta
 class SolverError(RuntimeError):
     """A nonlinear solve did not converge (carries the PETSc converged reason)."""
 
-    def __init__(self, message: str, reason: int = 0, iterations: int | None = None):
+    def __init__(self, message: str, reason: int = 0):
         super().__init__(message)
         self.reason = reason
-        self.iterations = iterations  # Newton iterations before the failure, if known
 
 
 @dataclass
@@ -338,7 +337,7 @@ class NonlinearSolver:
             raise SolverError(
                 f"SNES did not converge: reason {result.reason_name} ({reason}) after {its} "
                 f"iterations, residual norms {['%.3e' % n for n in self._norms]}",
-                reason, its,
+                reason,
             )
         return result
 

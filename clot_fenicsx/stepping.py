@@ -1,8 +1,7 @@
 """What the time loop is told and what it records (``clot_fenicsx.simulation``):
 :class:`TimeStepping` (adaptive backward Euler, the damage-increment limit),
 :class:`OutputOptions` (history and fields), :class:`StepRecord` (one accepted step: load,
-force, iterations, wall time, the attempts thrown away before it, the damaged share),
-:class:`Attempt` (the time loop's record of the attempt that solved a step) and the
+force, iterations, wall time, the attempts thrown away before it, the damaged share) and the
 columns of ``history.csv`` (:data:`HISTORY_COLUMNS`)."""
 
 from __future__ import annotations
@@ -94,25 +93,3 @@ class StepRecord:
     solve_iterations: list = field(default_factory=list)
     #: the accepted attempt's wall time by STEP_PARTS (s)
     timings: dict = field(default_factory=dict)
-
-
-@dataclass
-class Attempt:
-    """The accepted attempt of a step (Simulation._attempt_step)."""
-
-    its: int  # SNES iterations
-    passes: int  # staggered passes
-    dd: float  # largest damage increment
-    dt: float  # the time step taken
-    cut: int  # failed attempts before it (time-step cut-backs)
-    repeats: int  # attempts repeated for a too large damage increment
-    t0: float  # perf_counter at its start
-    rejected_time: float  # s, the cut and repeated attempts
-    rejected_iterations: int  # their Newton iterations
-    solves: list  # SNES iterations per solve
-    return_map_iterations: int
-    parts: dict  # s by STEP_PARTS
-
-    @property
-    def rejected(self) -> int:
-        return self.cut + self.repeats

@@ -324,39 +324,3 @@ def test_failure_message_names_step_load_and_where(mpi_tmp_path):
     if WORLD.rank == 0:
         rows = list(csv.DictReader(open(mpi_tmp_path / "history.csv")))
         assert len(rows) == 1 and float(rows[0]["t"]) == 1.0
-
-
-# --- an inadmissible extrapolated guess -------------------------------------------------------
-
-@pytest.mark.parametrize("kind", ["clot", "neo_hookean"])
-def test_inadmissible_extrapolation_restarts_from_the_last_state_without_cutting_dt(kind):
-    """The step's initial guess extrapolates the last increment. When that guess is
-    inadmissible (here the extrapolated displacement folds the block over, u_x = -1.5 x: the
-    clot's return map rejects J <= J_cp, the neo-Hookean residual is NaN before the first
-    Newton iteration) the step starts from the last accepted state instead of being cut: no
-    cut-back, one fallback, and the same converged steps as an undisturbed run."""
-    from clot_fenicsx.constitutive import NeoHookeanSolid
-
-    def run(disturb):
-        msh, tags, groups = tagged_rectangle(WORLD, 1.0, 1.0, 2, 2)
-        conditions = [Displacement("left", 0), Displacement("bottom", 1),
-                      Displacement("right", 0, rate=0.01), Drained("top")]
-        model = clot() if kind == "clot" else NeoHookeanSolid(mu=0.01, lmbda=0.02, k=1.0)
-        pb = CoupledProblem(msh, tags, groups, model, conditions, prefix=f"guess_{kind}_")
-        sim = Simulation(pb, TimeStepping(t_end=3.0, dt=1.0, growth=1.0))
-        sim.run(stop=lambda s, rec: "paused" if s.step == 2 else None)
-        if disturb:  # w_n + (w_n - w_prev) = the folded guess
-            Vx, x_dofs = pb.W.sub(0).sub(0).collapse()
-            fold = np.zeros_like(pb.w_n.x.array)
-            fold[x_dofs] = -1.5 * Vx.tabulate_dof_coordinates()[:, 0]
-            sim._w_prev = 2.0 * pb.w_n.x.array - fold
-        records = sim.run()
-        return sim, [r.force for r in records]
-
-    sim_ref, f_ref = run(False)
-    sim, f = run(True)
-    assert sim.predictor_fallbacks == 1 and sim.cutbacks == 0, (
-        sim.predictor_fallbacks, sim.cutbacks)
-    assert sim_ref.predictor_fallbacks == 0
-    assert len(f) == len(f_ref) == 3 and f_ref[-1] > 0
-    np.testing.assert_allclose(f, f_ref, rtol=1e-6)
