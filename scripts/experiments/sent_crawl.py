@@ -15,6 +15,7 @@ Environment: OUT (folder), RESUME=1 (continue from OUT's checkpoint), ANY_PARAME
 (accept a checkpoint written with other parameters), PARAMS="name=value,..." (parameter
 overrides), PETSC="option=value,..." (solver options), MESH="h_min=0.1,..." (mesh options of
 meshes.build("single_edge_crack", resolution="paper")), CHECKPOINT_MINUTES (default 5);
+LEVELS="10,15,..." (snapshot levels in mm; default: the demo's for low fibrin, none else);
 candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
 cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), LAGGED_HANDOVER=1 (the nonlocal source's
 breaking weight at the committed damage), ERODE_WEIGHT=w (hold the displacement dofs whose
@@ -55,8 +56,13 @@ def make_case():
     cfg = sent.settings(False)
     cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
     fibrin = env("FIBRIN", "high")
+    # snapshot levels as the demo's (low fibrin only); on a resume pass only those above the
+    # checkpoint's u_y, or the first step after it takes the levels below
+    levels = cfg["levels"] if fibrin == "low" else ()
+    if env("LEVELS") is not None:
+        levels = tuple(float(v) for v in filter(None, env("LEVELS").split(",")))
     case = to_separation(sent._case(f"fibrin_{fibrin}", fibrin, fibrin, sent.RATE_10_MM_PER_MIN,
-                                    cfg, cfg["u_end"], cfg["stop_drop"], ()))
+                                    cfg, cfg["u_end"], cfg["stop_drop"], levels))
     over = {k: value(v) for k, v in pairs(env("PARAMS"))}
     petsc = dict(case.petsc_options or {}, **dict(pairs(env("PETSC"))))
     return dataclasses.replace(case, params=case.params.replace(**over), petsc_options=petsc)
