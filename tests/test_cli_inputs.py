@@ -305,3 +305,60 @@ def test_version_defined_once():
 def test_version_option(capsys):
     code, out, _ = run_cli(["--version"], capsys)
     assert code == 0 and out.strip() == f"clot-fenicsx {clot_fenicsx.__version__}"
+
+
+# --- demo --crack-h-min --------------------------------------------------------------------------
+
+def test_demo_crack_h_min_is_checked_before_anything_runs(mpi_tmp_path, capsys, monkeypatch):
+    """``--crack-h-min``: only for the cracked specimens, a size > 0, not above the mesh's
+    h_max; each wrong value is one line naming it and what would be right, exit code 2."""
+    import clot_fenicsx.studies as studies
+    from clot_fenicsx.studies.common import Study
+
+    monkeypatch.setattr(Study, "crack_h_min", None)  # restored after the test
+    monkeypatch.setattr(studies, "run_demo", must_not_run)
+    out = str(mpi_tmp_path / "r")
+    for argv, fragments in (
+            (["plate-hole", "--crack-h-min", "0.1"], ("applies to the cracked", "not plate-hole")),
+            (["sent-fibrin", "--crack-h-min", "-1"], ("--crack-h-min -1", "> 0 (mm)")),
+            (["mixed-mode", "--crack-h-min", "nan"], ("--crack-h-min nan", "> 0 (mm)")),
+            (["sent-fibrin", "--quick", "--crack-h-min", "5"], ("h_max = 3 mm", "at most 3")),
+            (["regularization", "--crack-h-min", "1.5"], ("h_max = 1 mm", "paper"))):
+        code, _, err = run_cli(["demo", *argv, "--out", out], capsys)
+        assert code == EXIT_BAD_INPUT, (argv, err)
+        assert_one_line(err, "clot-fenicsx demo:", *fragments)
+    assert Study.crack_h_min is None
+
+
+def test_demo_crack_h_min_reaches_the_specimen_mesh(mpi_tmp_path, capsys, monkeypatch):
+    """A valid ``--crack-h-min`` becomes the crack-path size of every case's mesh of the
+    cracked-specimen demos (single- and double-edge settings), and nothing else of them."""
+    import clot_fenicsx.studies as studies
+    from clot_fenicsx.studies import mixed_mode, sent
+    from clot_fenicsx.studies.common import Study
+
+    monkeypatch.setattr(Study, "crack_h_min", None)  # restored after the test
+    seen = []
+
+    def fake_run_demo(name, **kwargs):
+        seen.append((name, Study.crack_h_min))
+        return {"wall_time_s": 0.0, "ranks": WORLD.size, "claims": [], "cases": {}}
+
+    monkeypatch.setattr(studies, "run_demo", fake_run_demo)
+    code, _, err = run_cli(["demo", "sent-fibrin", "--quick", "--crack-h-min", "0.3", "--out",
+                            str(mpi_tmp_path / "r")], capsys)
+    assert code == 0, err
+    assert seen == [("sent-fibrin", 0.3)]
+    plain = dict(sent.QUICK)
+    cfg = sent.settings(True)
+    assert cfg["mesh"] == {**plain["mesh"], "h_min": 0.3}
+    assert {k: v for k, v in cfg.items() if k != "mesh"} == {
+        k: v for k, v in plain.items() if k != "mesh"}
+    assert sent.QUICK["mesh"]["h_min"] == 0.4  # the module's settings are not changed
+    assert mixed_mode.settings(False)["mesh"] == {"h_min": 0.3}
+    specimen = sent._specimen(cfg)(WORLD)
+    assert specimen.sizes.h_min == 0.3 and specimen.sizes.h_max == 3.0
+    coarse = sent._specimen(dict(plain))(WORLD)
+    assert specimen.num_cells_global() > coarse.num_cells_global()
+    Study.crack_h_min = None
+    assert sent.settings(True)["mesh"] == plain["mesh"]

@@ -71,6 +71,11 @@ def register(subparsers) -> None:
                    "mumps_reuse keeps the LU factors as GMRES preconditioner while they pay: "
                    "15-19 %% less time per step at 200k DOFs, slower below 100k "
                    "(docs/performance.md)")
+    p.add_argument("--crack-h-min", metavar="MM", type=float, default=None,
+                   help="sent-fibrin, sent-rates, mixed-mode, regularization: the mesh size on "
+                   "the crack path (mm; default the paper's 0.05, --quick 0.4 / 0.35). The "
+                   "damage band needs h <= l/2 = 0.085 mm at the paper's c_d0/beta_d; on the "
+                   "single-edge specimen 0.085 runs where 0.05 stalls (docs/fracture.md)")
     p.add_argument("--checkpoint-minutes", metavar="M", type=float, default=20.0,
                    help="write a checkpoint of the running case every M minutes of wall time "
                    "and on SIGTERM/SIGINT (default 20; 0: never), into "
@@ -96,7 +101,8 @@ def run(args) -> int:
     out = args.out or f"results/{args.name}"
     error = _configure_studies(args, out)
     if error:
-        print(f"clot-fenicsx demo: {error}", file=sys.stderr)
+        if comm.rank == 0:  # the same on every rank
+            print(f"clot-fenicsx demo: {error}", file=sys.stderr)
         return 2
     sim_level = logging.INFO if args.verbose else logging.ERROR
     logging.getLogger("clot_fenicsx.simulation").setLevel(sim_level if comm.rank == 0
@@ -194,6 +200,13 @@ def _configure_studies(args, out) -> str | None:
     error = _checkpoint_options(args, out)
     if error:
         return error
+    if args.crack_h_min is not None:
+        from clot_fenicsx.studies import crack_h_min_error
+
+        error = crack_h_min_error(args.name, args.quick, args.crack_h_min)
+        if error:
+            return error
+    Study.crack_h_min = args.crack_h_min
     # a progress line of the running case every 10 s (every step with -v), on rank 0
     Study.progress = {"interval": 10.0, "every_step": bool(args.verbose)}
     Study.separate = bool(args.to_separation)

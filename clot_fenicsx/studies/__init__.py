@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["DEMOS", "demo_function", "run_demo"]
+__all__ = ["CRACK_MESHES", "DEMOS", "crack_h_min_error", "demo_function", "run_demo"]
 
 #: demo name -> (module, function, paper figures, one-line description)
 DEMOS: dict[str, tuple[str, str, str, str]] = {
@@ -28,6 +28,33 @@ DEMOS: dict[str, tuple[str, str, str, str]] = {
     "regularization": ("mixed_mode", "run_regularization", "Fig. 28",
                        "constant vs evolving regularization, u_y/u_x = 0.5"),
 }
+
+#: the demos on a cracked specimen -> its mesh (``meshes``), whose size on the crack path the
+#: demo command's ``--crack-h-min`` sets
+CRACK_MESHES = {"sent-fibrin": "single_edge_crack", "sent-rates": "single_edge_crack",
+                "mixed-mode": "double_edge_crack", "regularization": "double_edge_crack"}
+
+
+def crack_h_min_error(name: str, quick: bool, h_min: float) -> str | None:
+    """What is wrong with ``--crack-h-min h_min`` for demo ``name`` (None: nothing)."""
+    import math
+
+    import meshes
+
+    if name not in CRACK_MESHES:
+        return (f"--crack-h-min applies to the cracked specimens ({', '.join(CRACK_MESHES)}), "
+                f"not {name}")
+    if not (math.isfinite(h_min) and h_min > 0):
+        return f"--crack-h-min {h_min:g} must be a mesh size > 0 (mm)"
+    module, _, _, _ = DEMOS[name]
+    cfg = importlib.import_module(f"clot_fenicsx.studies.{module}").settings(quick)
+    h_max = cfg["mesh"].get("h_max",
+                            meshes.resolutions(CRACK_MESHES[name])[cfg["resolution"]].h_max)
+    if h_min > h_max:
+        return (f"--crack-h-min {h_min:g} exceeds the mesh size away from the crack path, "
+                f"h_max = {h_max:g} mm ({'--quick' if quick else 'paper'} resolution); "
+                f"give at most {h_max:g}")
+    return None
 
 
 def demo_function(name: str):

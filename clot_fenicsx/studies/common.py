@@ -88,6 +88,14 @@ def to_separation(case: Case) -> Case:
                                                 SEPARATION_STEPPING["max_cutbacks"]))
 
 
+def crack_mesh(cfg: dict) -> dict:
+    """A cracked-specimen demo's settings ``cfg`` with :attr:`Study.crack_h_min` as the mesh
+    size on the crack path (``cfg["mesh"]["h_min"]``), when it is set."""
+    if Study.crack_h_min is None:
+        return cfg
+    return dict(cfg, mesh={**cfg["mesh"], "h_min": float(Study.crack_h_min)})
+
+
 #: keys of CaseResult.summary() that are not case metadata
 _SUMMARY_KEYS = {"label", "status", "failure", "steps", "wall_time_s", "cpu_time_s", "cells",
                  "dofs", "h_min_mm", "h_max_mm", "last_displacement_mm", "max_damage",
@@ -257,6 +265,9 @@ class Study:
     #: continue a stopped run of this demo in the same folder (``clot_fenicsx.studies.resume``;
     #: the demo command's ``--resume``)
     resume: bool = False
+    #: the mesh size on the crack path of the cracked specimens (mm; the demo command's
+    #: ``--crack-h-min``, see :func:`crack_mesh`); None: the resolution's
+    crack_h_min: float | None = None
 
     def prepare(self, case: Case) -> Case:
         """``case`` as this study runs it: to separation (``separate``) and with the

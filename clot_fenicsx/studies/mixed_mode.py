@@ -30,7 +30,15 @@ import math
 import numpy as np
 
 from ..postprocess import band_profile, band_region, crack_angle, peak
-from .common import Case, CaseSetup, Study, length_scale, model_parameters, plot_curves
+from .common import (
+    Case,
+    CaseSetup,
+    Study,
+    crack_mesh,
+    length_scale,
+    model_parameters,
+    plot_curves,
+)
 
 SHEAR_RATE = 1.0 / 6.0  # mm/s (Sec. 4.4)
 RATIOS = (0.5, 0.75, 1.0)
@@ -56,7 +64,9 @@ QUICK = {"resolution": "quick", "mesh": {}, "cd": 0.49, "u_end": 10.0, "du": 0.7
 
 
 def settings(quick: bool) -> dict:
-    return dict(QUICK if quick else FULL)
+    """The demo's settings (``QUICK`` or ``FULL``), with the demo command's crack-path mesh
+    size (``--crack-h-min``, :func:`~clot_fenicsx.studies.common.crack_mesh`) if given."""
+    return crack_mesh(dict(QUICK if quick else FULL))
 
 
 def _specimen(cfg):

@@ -44,6 +44,7 @@ from .common import (
     Case,
     CaseSetup,
     Study,
+    crack_mesh,
     length_scale,
     model_parameters,
     plot_curves,
@@ -97,7 +98,9 @@ FULL["separated"] = tuple(name for name, _ in FIBRIN)
 
 
 def settings(quick: bool) -> dict:
-    return dict(QUICK if quick else FULL)
+    """The demo's settings (``QUICK`` or ``FULL``), with the demo command's crack-path mesh
+    size (``--crack-h-min``, :func:`~clot_fenicsx.studies.common.crack_mesh`) if given."""
+    return crack_mesh(dict(QUICK if quick else FULL))
 
 
 def select_rates(names) -> list[tuple[float, str]]:
