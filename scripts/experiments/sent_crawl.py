@@ -15,6 +15,9 @@ Environment: OUT (folder), RESUME=1 (continue from OUT's checkpoint), ANY_PARAME
 (accept a checkpoint written with other parameters), PARAMS="name=value,..." (parameter
 overrides), PETSC="option=value,..." (solver options), MESH="h_min=0.1,..." (mesh options of
 meshes.build("single_edge_crack", resolution="paper")), CHECKPOINT_MINUTES (default 5);
+DEMO_FINGERPRINT=1 (write checkpoints with the demo's fingerprint, so that
+`clot-fenicsx demo sent-fibrin --crack-h-min H --resume` continues the case: give the demo's
+levels and mesh; ANY_PARAMETERS=1 once to convert a checkpoint written without it);
 LEVELS="10,15,..." (snapshot levels in mm; default: the demo's for low fibrin, none else);
 candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
 cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), LAGGED_HANDOVER=1 (the nonlocal source's
@@ -217,10 +220,14 @@ def main():
         nan_capture(int(env("NAN_CAPTURE")), box)
     policy = CheckpointPolicy(every_steps=None,
                               every_minutes=float(env("CHECKPOINT_MINUTES", "5")))
+    extra = {}
+    if env("DEMO_FINGERPRINT"):  # checkpoints that `clot-fenicsx demo sent-fibrin` resumes
+        from clot_fenicsx.studies.resume import run_fingerprint
+        extra = {"fingerprint": run_fingerprint("sent-fibrin", False, case)}
     try:
         r = driver.run_case(case, env("OUT", "out/crawl"), COMM, checkpoint=policy,
                             resume=bool(env("RESUME")),
-                            progress={"interval": 30.0, "every_step": True})
+                            progress={"interval": 30.0, "every_step": True}, **extra)
     except Interrupted as stop:  # SIGTERM: the checkpoint holds the curve (driver.pkl)
         if COMM.rank == 0:
             print("status: interrupted,", stop)
