@@ -231,7 +231,9 @@ class CaseRun:
                                              self.metadata)
         self.reporter = None
         if self.progress_options is not None:
-            self.reporter = Progress(case.name, self.stepping.t_end, comm,
+            early = (case.stop_at_separation or case.stop_drop is not None
+                     or case.u_stop is not None)
+            self.reporter = Progress(case.name, self.stepping.t_end, comm, stops_early=early,
                                      **self.progress_options)
         output = OutputOptions(directory=str(self.case_dir), every=case.every,
                                metadata=self.metadata or None, fields=case.output_fields)

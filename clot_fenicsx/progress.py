@@ -8,8 +8,8 @@ One line at most every ``interval`` seconds (every accepted step with ``every_st
 The lines go through the logger ``clot_fenicsx.progress`` at INFO level, so that the
 command line decides where they go (terminal, ``--log FILE``) and how much (``-q``: none);
 plain lines, no carriage-return animation, so batch logs stay readable. "left" extrapolates
-the simulated time per wall-clock second of this process to t_end (an upper bound when the
-case stops earlier, e.g. at separation).
+the simulated time per wall-clock second of this process to t_end; for a case that a stop
+condition may end earlier (a force drop, separation) it reads "left <= ~...", an upper bound.
 """
 
 from __future__ import annotations
@@ -42,8 +42,11 @@ class Progress:
     """Rate-limited progress lines of one case (call on every rank; rank 0 prints)."""
 
     def __init__(self, name: str, t_end: float, comm, interval: float = 5.0,
-                 every_step: bool = False, clock=time.monotonic):
+                 every_step: bool = False, clock=time.monotonic, stops_early: bool = False):
+        """``stops_early``: a stop condition may end the case before t_end (the estimate of
+        the time left is then shown as an upper bound)."""
         self.name = name
+        self.stops_early = bool(stops_early)
         self.t_end = float(t_end)
         self.rank0 = comm.rank == 0
         self.interval = float(interval)
@@ -73,7 +76,7 @@ class Progress:
                 f"  u {rec.displacement:.4g} mm  dt {dt_next:.3g} s  SNES {rec.snes_iterations}"
                 f" in {rec.stagger_passes} pass{'es' if rec.stagger_passes != 1 else ''}"
                 f"  F {rec.force:.5g} N  d_max {d_max:.3f}  elapsed {format_duration(elapsed)}"
-                f"  left ~{format_duration(left)}")
+                f"  left {'<= ' if self.stops_early else ''}~{format_duration(left)}")
 
     def step(self, rec, d_max: float, dt_next: float) -> None:
         """After an accepted step: print a line if due."""

@@ -329,6 +329,14 @@ def test_progress_lines_are_rate_limited_and_complete(caplog):
     for text in ("step 5", "t 5/10 s (50 %)", "u 0.5 mm", "dt 1 s", "SNES 4 in 2 passes",
                  "F 0.5 N", "d_max 0.250"):
         assert text in line, line
+    # 5 s simulated in 20 s of wall time since the start: 20 s left to t_end = 10 s
+    assert line.endswith("elapsed 20s  left ~20s"), line
+    early = Progress("c", t_end=10.0, comm=MPI.COMM_SELF, clock=lambda: now[0],
+                     stops_early=True)
+    early.start()
+    now[0] += 10.0
+    assert early.line(StepRecord(5, 5.0, 1.0, 0.5, 0.5, 4, 2, 2.0), 0.25, 1.0).endswith(
+        "left <= ~10s")  # a case that may stop before t_end: an upper bound
     assert "\r" not in caplog.text
 
 
