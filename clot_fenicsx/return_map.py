@@ -213,14 +213,15 @@ class ClotReturnMap:
             local = np.inf
         return self.state.layout.mesh.comm.allreduce(local, op=MPI.MAX)
 
-    def _viscous_corrector(self, eps, eps_tr, c):
+    def _viscous_corrector(self, eps, eps_tr, c, log_Jcp):
         """Newton on r(eps) = eps - eps_tr + c g(eps) = 0 from ``eps``, where g = dW_neq/deps
         (principal elastic log strains), by the chain rule over (I1e, Je), b_i = exp(2 eps_i):
             g_i  = 2 b_i W_a + Je W_b
             dg_i/deps_j = 4 b_i b_j W_aa + 2 Je (b_i + b_j) W_ab + Je^2 W_bb + Je W_b
                           + 4 b_i W_a delta_ij
-        eps, eps_tr: (3, n). Returns (eps, evaluations), or (None, evaluations) if it does
-        not converge (the same on every rank)."""
+        eps, eps_tr: (3, n); log_Jcp: ln J_cp^e per point, the barrier the steps keep Je
+        above. Returns (eps, evaluations), or (None, evaluations) if it does not converge
+        (the same on every rank)."""
         lay = self.state.layout
         for it in range(1, self.max_iterations + 1):
             lay.set(self._eps, (3,), eps.T)
@@ -249,7 +250,7 @@ class ClotReturnMap:
             # undamped step can converge to a spurious root with Je < J_cp^e (seen after a
             # cut-back, starting from the correction of the failed attempt). Halve the step
             # at the points it would carry past halfway to the barrier.
-            gap = (eps[0] + eps[1] + eps[2]) - self._log_Jcp
+            gap = (eps[0] + eps[1] + eps[2]) - log_Jcp
             for _ in range(60):
                 over = (step[0] + step[1] + step[2]) > 0.5 * gap
                 if not np.any(over):
@@ -300,7 +301,6 @@ class ClotReturnMap:
                 f"elastic trial volume ratio Je at or below the elastic compaction point "
                 f"J_cp^e (min Je/J_cp^e here = {ratio:.6g}): the deformation has "
                 f"J <= J_cp = n_0S")
-        self._log_Jcp = log_Jcp
         c = dt / _number(self.model.fibrin.phi)
         # initial guess: the viscous correction of the last update (the previous staggered
         # pass or step), which is much closer than the elastic predictor; if Newton fails
@@ -314,7 +314,7 @@ class ClotReturnMap:
             infeasible = guess.sum(axis=0) <= log_Jcp
             guesses.insert(0, np.where(infeasible, eps_tr, guess))
         for guess in guesses:
-            eps, it_be = self._viscous_corrector(guess, eps_tr, c)
+            eps, it_be = self._viscous_corrector(guess, eps_tr, c, log_Jcp)
             if eps is not None:
                 break
         else:
