@@ -107,31 +107,11 @@ def run(args) -> int:
     sim_level = logging.INFO if args.verbose else logging.ERROR
     logging.getLogger("clot_fenicsx.simulation").setLevel(sim_level if comm.rank == 0
                                                           else logging.ERROR)
-    options = {}
-    if args.rates is not None:
-        from clot_fenicsx.studies.sent import select_rates
-
-        if args.name != "sent-rates":
-            print(f"clot-fenicsx demo: --rates applies to sent-rates only, not {args.name}",
-                  file=sys.stderr)
-            return 2
-        try:
-            select_rates(args.rates)
-        except ValueError as err:
-            print(f"clot-fenicsx demo: {err}", file=sys.stderr)
-            return 2
-        options["rates"] = args.rates
-    if args.combine is not None:
-        if args.name != "sent-rates" or args.rates is not None:
-            print("clot-fenicsx demo: --combine applies to sent-rates only, without --rates",
-                  file=sys.stderr)
-            return 2
-        missing = [d for d in args.combine if not (Path(d) / "summary.json").is_file()]
-        if missing:
-            print(f"clot-fenicsx demo: no summary.json in {', '.join(missing)} (--combine "
-                  "needs the output folders of finished sent-rates runs)", file=sys.stderr)
-            return 2
-        options["combine"] = args.combine
+    options, error = _demo_options(args)
+    if error:
+        if comm.rank == 0:
+            print(f"clot-fenicsx demo: {error}", file=sys.stderr)
+        return 2
     try:
         prepare_output_dir_on_rank0(comm, out, overwrite=True, what="--out")
     except InputError as err:
@@ -169,6 +149,31 @@ def run(args) -> int:
               "(their curves stop at the last accepted step; see report.md)", file=sys.stderr,
               flush=True)
     return 1 if failed else 0
+
+
+def _demo_options(args) -> tuple[dict, str | None]:
+    """The demo-specific keywords of ``run_demo`` (``rates``, ``combine``) and what is wrong
+    with them (None: nothing)."""
+    options = {}
+    if args.rates is not None:
+        from clot_fenicsx.studies.sent import select_rates
+
+        if args.name != "sent-rates":
+            return options, f"--rates applies to sent-rates only, not {args.name}"
+        try:
+            select_rates(args.rates)
+        except ValueError as err:
+            return options, str(err)
+        options["rates"] = args.rates
+    if args.combine is not None:
+        if args.name != "sent-rates" or args.rates is not None:
+            return options, "--combine applies to sent-rates only, without --rates"
+        missing = [d for d in args.combine if not (Path(d) / "summary.json").is_file()]
+        if missing:
+            return options, (f"no summary.json in {', '.join(missing)} (--combine needs the "
+                             "output folders of finished sent-rates runs)")
+        options["combine"] = args.combine
+    return options, None
 
 
 def _checkpoint_options(args, out) -> str | None:
