@@ -272,10 +272,17 @@ def test_rate_selection_names_and_orders_the_rates():
     (["demo", "sent-rates", "--combine", "x", "--resume"], "--resume does not apply"),
 ])
 def test_demo_command_rejects_bad_rates(argv, message, capsys):
+    """Exit code 2 on every rank; the message on rank 0, the other ranks silent."""
+    from mpi4py import MPI
+
     from clot_fenicsx.cli import main
 
     assert main(argv) == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    if MPI.COMM_WORLD.rank == 0:
+        assert message in err
+    else:
+        assert err == ""
 
 
 def test_claims_store_python_booleans(mpi_tmp_path):
