@@ -17,7 +17,8 @@
 # * A clean checkout of HEAD (git archive: no .venv, no .jit-cache, no uncommitted change) is
 #   unpacked to /work/clot-fenicsx inside, and `bash scripts/setup.sh && bash scripts/test.sh`
 #   runs there with a minimal environment (no host variable naming a host path leaks in;
-#   CLOT_FENICSX_QUICK_DEMOS, the quick demos whose tests run, is passed through).
+#   CLOT_FENICSX_QUICK_DEMOS, the quick demos whose tests run, and CLOT_FENICSX_CI_LANE, the
+#   CI lane whose share of the heavy tests runs, are passed through).
 # * Cross-version records (tests/cross_version.py): the host's .cross-version/*.json are
 #   copied in before the tests (so the lane compares its numbers with the host's) and the
 #   lane's record is copied back to the host's .cross-version/ afterwards.
@@ -138,6 +139,7 @@ in_chroot() {  # in_chroot ROOTFS COMMAND: run a bash command with a minimal env
     PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8 \
     TERM="${TERM:-dumb}" CI="${CI:-}" DEBIAN_FRONTEND=noninteractive \
     CLOT_FENICSX_QUICK_DEMOS="${CLOT_FENICSX_QUICK_DEMOS:-}" \
+    CLOT_FENICSX_CI_LANE="${CLOT_FENICSX_CI_LANE:-}" \
     /bin/bash -c "$*"
 }
 

@@ -12,6 +12,11 @@ Under MPI with more than one rank:
 * ``skip_in_parallel`` tests are skipped (on all ranks alike);
 * garbage is collected after each test, so collective PETSc destructors run on all ranks.
 
+Serially and in parallel: a test marked ``ci_lane("host")`` or ``ci_lane("chroot")`` is one of
+the heavy tests that CI runs in one of its two lanes only (``.ci/run``, which sets
+``CLOT_FENICSX_CI_LANE``): it is skipped when that variable names the other lane, and runs
+whenever the variable is unset (a developer's ``bash scripts/test.sh`` runs every test).
+
 Fixtures: ``comm`` (MPI.COMM_WORLD), ``mpi_tmp_path`` (one temporary directory for all
 ranks, made by rank 0). At the end of the session rank 0 prints the recorded JIT compile
 times (:data:`clot_fenicsx.jit.compile_timer`), slowest first.
@@ -57,7 +62,33 @@ def pytest_report_header(config):
 
 # --- collection -------------------------------------------------------------------------------
 
+#: the CI lanes of ``.ci/run``; ``CLOT_FENICSX_CI_LANE`` names the one this run is
+CI_LANES = ("host", "chroot")
+CI_LANE_VARIABLE = "CLOT_FENICSX_CI_LANE"
+
+
+def ci_lane_of(item) -> str | None:
+    """The lane a ``ci_lane`` test is given to, or None for a test of every lane."""
+    marker = item.get_closest_marker("ci_lane")
+    if marker is None:
+        return None
+    lane = marker.args[0] if len(marker.args) == 1 and not marker.kwargs else None
+    if lane not in CI_LANES:
+        raise pytest.UsageError(f"{item.nodeid}: ci_lane{marker.args!r}: give one lane, one of "
+                                f"{', '.join(CI_LANES)}")
+    return lane
+
+
 def pytest_collection_modifyitems(config, items):
+    this_lane = os.environ.get(CI_LANE_VARIABLE) or None
+    if this_lane is not None and this_lane not in CI_LANES:
+        raise pytest.UsageError(f"{CI_LANE_VARIABLE}={this_lane!r}: unknown CI lane; use one of "
+                                f"{', '.join(CI_LANES)}, or leave it unset to run every test")
+    for item in items:
+        lane = ci_lane_of(item)
+        if this_lane is not None and lane is not None and lane != this_lane:
+            item.add_marker(pytest.mark.skip(
+                reason=f"ci_lane: CI runs this heavy test in its {lane} lane"))
     if SIZE > 1:
         skip = pytest.mark.skip(reason=f"skip_in_parallel: serial only (running on {SIZE} ranks)")
         for item in items:

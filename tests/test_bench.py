@@ -137,6 +137,7 @@ def test_inexact_passes_match_exact_passes():
     assert its_inexact < its_exact
 
 
+@pytest.mark.ci_lane("host")
 def test_summary_targets_and_plot(mpi_tmp_path):
     """summarize/targets/summary_lines on a bench run with two tiny meshes."""
     opts = bench.QUICK.replace(cells=(3, 4), steps=1, solver_steps=1, parallel=False,
@@ -193,6 +194,7 @@ def test_compile_probe_warm():
         (r["name"], r["kind"]) for r in result["slowest"] if r["cache_hit"] is False]
 
 
+@pytest.mark.ci_lane("host")
 def test_damage_regime_case(mpi_tmp_path):
     """The damage-regime case (the quick plate's h_min 0.3 mm case to a 50 % force drop): the
     demo's case (its peak), every step's record consistent with itself and with history.csv,

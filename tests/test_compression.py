@@ -6,6 +6,9 @@ swelling reading in volumetric compression (J_v must stay above n_0S).
 Load cases (material-point driver, plane strain, drained where not stated otherwise):
 confined F = diag(lambda, 1, 1) (oedometric), biaxial F = diag(lambda, lambda, 1), and the
 plane-strain uniaxial undrained / drained cases.
+
+The material-point tests are serial only (``skip_in_parallel``: on 2 ranks each rank would
+repeat the same single-point computation); the finite-element ones run on 2 ranks too.
 """
 
 from __future__ import annotations
@@ -115,6 +118,8 @@ def test_principal_reading_matches_eigenvalues():
 
 
 # ------------------------------------------------------------------ the paper's statements
+@pytest.mark.skip_in_parallel
+@pytest.mark.ci_lane("chroot")
 @pytest.mark.parametrize("case,lam_end", [("confined", 0.54), ("biaxial", 0.73)])
 @pytest.mark.parametrize("reading", ["as_formed", "principal"])
 def test_volumetric_compression_does_not_damage_fibrin(point, case, lam_end, reading):
@@ -139,6 +144,8 @@ def test_volumetric_compression_does_not_damage_fibrin(point, case, lam_end, rea
     assert np.all(dry["H_TC"] == 1.0)
 
 
+@pytest.mark.skip_in_parallel
+@pytest.mark.ci_lane("host")
 def test_buckling_below_lambda_cri_principal(point):
     """Fig. 6: fibres buckle and soften (H_TCA = R_TC) below Lambda_cri = 0.605. Reachable in
     the 'principal' reading in confined compression (lambda = J < 0.605 > J_cp): T11 drops by
@@ -158,6 +165,7 @@ def test_buckling_below_lambda_cri_principal(point):
                                              "confined", 0.55)["T11"])
 
 
+@pytest.mark.skip_in_parallel
 def test_uniaxial_compression_is_not_fibre_compression(point):
     """Plane-strain uniaxial compression to lambda = 0.5 extends the network laterally
     (undrained lambda2 = 2; drained lambda2 ~ 1.38): no isotropic reading can call it
@@ -176,6 +184,7 @@ def test_uniaxial_compression_is_not_fibre_compression(point):
         assert np.array_equal(rr["undrained"]["d"], results["dry"]["undrained"]["d"])
 
 
+@pytest.mark.skip_in_parallel
 @pytest.mark.parametrize("case", ["undrained", "drained"])
 def test_tension_unchanged_by_reading(point, case):
     """Uniaxial tension never has I1 < 3 or all principal stretches <= 1 after the first step:
@@ -282,6 +291,7 @@ def test_current_swelling_neq_branch_stress_free_at_Be_identity():
         assert np.max(np.abs(t)) < 1e-12 * p.mu_fib, Fv
 
 
+@pytest.mark.skip_in_parallel
 @pytest.mark.parametrize("load", ["biaxial", "isotropic"])
 def test_current_swelling_volumetric_compression_to_compaction(point, load):
     """swelling = 'current', drained volumetric compression at 1/400 1/s down to J = 0.527

@@ -5,6 +5,10 @@ Expression per parameter set (module-scoped fixtures), on a one-cell COMM_SELF m
 tests are valid serially and under ``mpirun -n 2``. The reference formulas below (printed
 stresses of the paper, permeability) are typed in from the paper, in numpy, with their own
 inverse Langevin function: nothing is taken from the code under test.
+
+Serial only (``skip_in_parallel``): on 2 ranks each rank would only repeat the same one-cell
+computation. The compiled point under MPI is tested by test_material_point's parallel tests
+and by the distributed fit (test_fit).
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ try:
     import mpmath
 except ImportError:  # pragma: no cover
     mpmath = None
+
+pytestmark = pytest.mark.skip_in_parallel
 
 PRESETS = ("low", "middle", "high")
 

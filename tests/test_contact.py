@@ -344,6 +344,7 @@ def test_specimen_held_by_two_frictionless_pins(cracked_specimen):
     assert pen < 1e-3 * 0.1
 
 
+@pytest.mark.ci_lane("host")
 def test_clot_model_with_rigid_pins(cracked_specimen):
     """The full model: grips at 10 mm/min = 1/6 mm/s (paper Sec. 4.2), 0.5 mm in 3 steps."""
     spec = cracked_specimen
@@ -425,6 +426,7 @@ def test_smoothed_penalty_is_c1_and_exact_outside_its_width():
     assert np.all(p >= eps * np.maximum(-g, 0) - 1e-15)  # never below the plain penalty
 
 
+@pytest.mark.ci_lane("chroot")
 @pytest.mark.skip_in_parallel
 def test_fitted_pins_take_the_first_step_on_a_finer_hole_mesh():
     """The single-edge specimen with h_min = 0.085 mm (53k DOFs), the full model, both pins

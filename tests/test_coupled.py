@@ -70,6 +70,7 @@ def test_rest_state():
     assert iv_change < 1e-14, f"internal variables moved by {iv_change:.3e} at rest"
 
 
+@pytest.mark.ci_lane("host")
 @pytest.mark.skip_in_parallel
 def test_rest_state_current_swelling():
     w_max, iv_change = _rest(PARAMS.replace(swelling="current"))
@@ -261,6 +262,7 @@ def test_same_curve_on_one_and_two_ranks():
 
 # --- 3D ------------------------------------------------------------------------------------------
 
+@pytest.mark.ci_lane("chroot")
 def test_3d_plane_strain_block_matches_2d(undrained_block):
     P11_2d = undrained_block[0]
     P11_3d, _, _ = _block("undrained", dim=3)

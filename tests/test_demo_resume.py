@@ -67,6 +67,7 @@ def _study(folder, **options):
     return study
 
 
+@pytest.mark.ci_lane("chroot")
 def test_stopped_demo_resumes_to_the_uninterrupted_results(mpi_tmp_path):
     a, b = _cases()
     ref = _study(mpi_tmp_path / "ref", resume=False)

@@ -44,6 +44,7 @@ def synthetic():
     return _fit_input(curves, names, factors)
 
 
+@pytest.mark.ci_lane("host")
 @pytest.mark.skip_in_parallel  # the 1-vs-2-rank check is the one-parameter fit below
 def test_fit_recovers_the_parameters_of_synthetic_curves(synthetic, comm):
     result = fit(synthetic, comm)
@@ -60,6 +61,7 @@ def test_fit_recovers_the_parameters_of_synthetic_curves(synthetic, comm):
     assert not [w for w in result.warnings if "correlate" in w or "bound" in w]
 
 
+@pytest.mark.ci_lane("chroot")
 @pytest.mark.skipif(MPI.COMM_WORLD.size == 1, reason="compares a distributed fit with a serial one")
 def test_the_same_fit_on_one_and_two_ranks(synthetic, comm):
     # one parameter from 20 % away: the distributed fit and the same fit serially on each
@@ -73,6 +75,7 @@ def test_the_same_fit_on_one_and_two_ranks(synthetic, comm):
     np.testing.assert_allclose(serial.stats.std_error, result.stats.std_error, rtol=1e-8)
 
 
+@pytest.mark.ci_lane("chroot")
 def test_a_parameter_held_at_its_bound_is_reported(synthetic, comm):
     truth = preset("middle")
     one = _fit_input(synthetic.curves, ["mu_fib"], [0.8], upper=[0.9 * truth.mu_fib])
@@ -81,6 +84,7 @@ def test_a_parameter_held_at_its_bound_is_reported(synthetic, comm):
     assert any("mu_fib is at its upper bound" in w for w in result.warnings), result.warnings
 
 
+@pytest.mark.ci_lane("chroot")
 def test_unidentifiable_pair_is_reported(comm, mpi_tmp_path):
     # loaded much faster than the network relaxes (phi/mu_e ~ 10 s, test 0.3 s), the
     # equilibrium and the non-equilibrium fibrin moduli act as one elastic modulus: only
@@ -184,6 +188,7 @@ def test_bad_input_names_file_and_line(tmp_path, toml, csv, expected):
     assert re.search(expected, message), message
 
 
+@pytest.mark.ci_lane("host")
 def test_example_data_file_reads_and_holds_the_truth(tmp_path):
     from clot_fenicsx.fit import example_toml
 

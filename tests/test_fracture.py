@@ -30,6 +30,7 @@ WORLD = MPI.COMM_WORLD
 U_SEPARATION = 1.868
 
 
+@pytest.mark.ci_lane("chroot")
 def test_quick_plate_separates(mpi_tmp_path):
     """The quick plate is loaded through its softening branch until complete separation
     (force below 5 % of the peak and a band of d >= 0.95 d_cri from the hole to the outer
@@ -95,6 +96,7 @@ def _u_at_drop(u, F, fraction):
     return u[j - 1] + (fraction * F[i] - F[j - 1]) * (u[j] - u[j - 1]) / (F[j] - F[j - 1])
 
 
+@pytest.mark.ci_lane("host")
 @pytest.mark.skip_in_parallel
 def test_damage_increment_limit_converges(mpi_tmp_path):
     """Time-step control by the damage increment per step (TimeStepping.damage_increment):

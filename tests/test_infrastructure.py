@@ -179,3 +179,62 @@ def test_sources_pass_ruff():
     run = subprocess.run([ruff, "check", "--output-format", "concise", "clot_fenicsx", "meshes",
                           "demos", "tests"], cwd=ROOT, capture_output=True, text=True)
     assert run.returncode == 0, run.stdout + run.stderr
+
+
+# --- CI lanes -----------------------------------------------------------------------------------
+
+class _Item:
+    """The part of a pytest item that tests/conftest.py's lane selection reads."""
+
+    def __init__(self, lane=None):
+        self.nodeid = f"t.py::test_{lane}"
+        self.added = []
+        self._marker = None if lane is None else pytest.mark.ci_lane(lane).mark
+
+    def get_closest_marker(self, name):
+        if name == "skip_in_parallel":
+            return None
+        return self._marker if name == "ci_lane" else None
+
+    def add_marker(self, marker):
+        self.added.append(marker.mark if hasattr(marker, "mark") else marker)
+
+
+def _skipped(items):
+    return [any(m.name == "skip" for m in item.added) for item in items]
+
+
+@pytest.mark.skip_in_parallel  # the hook gathers nothing, but its parallel branch is not the point
+def test_ci_lane_runs_its_share_and_every_test_without_a_lane(monkeypatch):
+    import conftest
+
+    items = [_Item("host"), _Item("chroot"), _Item(None)]
+    monkeypatch.delenv(conftest.CI_LANE_VARIABLE, raising=False)
+    conftest.pytest_collection_modifyitems(None, items)
+    assert _skipped(items) == [False, False, False]
+    for lane, expected in (("host", [False, True, False]), ("chroot", [True, False, False])):
+        items = [_Item("host"), _Item("chroot"), _Item(None)]
+        monkeypatch.setenv(conftest.CI_LANE_VARIABLE, lane)
+        conftest.pytest_collection_modifyitems(None, items)
+        assert _skipped(items) == expected, lane
+    monkeypatch.setenv(conftest.CI_LANE_VARIABLE, "debian13")
+    with pytest.raises(pytest.UsageError, match="'debian13': unknown CI lane; use one of host"):
+        conftest.pytest_collection_modifyitems(None, [_Item("host")])
+    monkeypatch.delenv(conftest.CI_LANE_VARIABLE)
+    with pytest.raises(pytest.UsageError, match=r"ci_lane\('hots',\): give one lane"):
+        conftest.pytest_collection_modifyitems(None, [_Item("hots")])
+
+
+def test_ci_gives_each_lane_a_share_of_the_heavy_tests():
+    """Every ci_lane marker names a lane of .ci/run, both lanes have a share, and .ci/run sets
+    the variable once per lane."""
+    import re
+
+    import conftest
+
+    lanes = [m for path in sorted((ROOT / "tests").glob("test_*.py"))
+             for m in re.findall(r'^@pytest\.mark\.ci_lane\("(\w+)"\)', path.read_text(), re.M)]
+    assert set(lanes) == set(conftest.CI_LANES), lanes
+    ci = (ROOT / ".ci" / "run").read_text()
+    for lane in conftest.CI_LANES:
+        assert ci.count(f"{conftest.CI_LANE_VARIABLE}={lane}") == 1, lane

@@ -86,6 +86,7 @@ def test_default_steps():
 
 
 # ------------------------------------------------------------------ trends before damage
+@pytest.mark.ci_lane("host")
 @pytest.mark.skip_in_parallel
 def test_trends_before_damage(point):
     """At lambda = 1.1 (d = 0): more fibrin -> stiffer; faster -> stiffer (viscous overstress
@@ -122,6 +123,7 @@ def test_peak_is_caused_by_damage(point):
 N_SMALL = 9  # locking stretch sqrt(n) = 3 reached at lambda ~ 4: unfolding matters
 
 
+@pytest.mark.ci_lane("chroot")
 @pytest.mark.skip_in_parallel
 def test_rigid_monomer_limit_is_freely_jointed_chain(point):
     """Fig. 8 trend: as E_fm -> infinity, lambda_fm -> 1 and the stress rises to the freely
@@ -141,6 +143,7 @@ def test_rigid_monomer_limit_is_freely_jointed_chain(point):
     assert T[0] < 0.5 * T_fjc  # unfolding removes most of the locking stiffening
 
 
+@pytest.mark.ci_lane("chroot")
 @pytest.mark.skip_in_parallel
 def test_larger_monomer_count_delays_stiffening(point):
     """Fig. 7 trend: with rigid monomers (FJC) a fibre of fewer monomers locks earlier (stress

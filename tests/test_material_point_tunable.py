@@ -1,12 +1,17 @@
 """MaterialPoint(tunable=...): parameters as fem.Constants give the same curves as a point
 compiled for the values (the basis of `clot-fenicsx fit`, which changes them without
-recompiling)."""
+recompiling).
+
+Serial only: on 2 ranks each rank would repeat the same one-point curves (the tunable point
+under MPI is exercised by the distributed fit of test_fit)."""
 
 import numpy as np
 import pytest
 
 from clot_fenicsx.material_point import TUNABLE_PARAMETERS, MaterialPoint, run_uniaxial
 from clot_fenicsx.parameters import preset
+
+pytestmark = pytest.mark.skip_in_parallel
 
 
 @pytest.fixture(scope="module")

@@ -247,6 +247,7 @@ def _rows(path) -> int:
         return 0
 
 
+@pytest.mark.ci_lane("host")
 @pytest.mark.skip_in_parallel  # launches its own ranks
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_sigterm_and_resume_reproduce_the_uninterrupted_run(ranks, tmp_path):
