@@ -188,7 +188,9 @@ def test_command_options():
 
 @pytest.mark.skip_in_parallel
 def test_compile_probe_warm():
-    """In this (warm) process the probe finds every form in the cache."""
+    """A second probe finds every form in the cache that the first filled (the first may
+    compile: no other test has to run before this one)."""
+    bench.compile_probe(cells=2)
     result = bench.compile_probe(cells=2)
     assert result["builds"] > 0 and result["compiled"] == 0, [
         (r["name"], r["kind"]) for r in result["slowest"] if r["cache_hit"] is False]
