@@ -111,3 +111,122 @@ def test_statements_fail_where_the_result_differs(mpi_tmp_path):
     equal = [h for t, h in by_figure["Fig. 14"] if t.startswith("at the same stretch")]
     assert equal == [False]  # middle and low swapped
     assert all(h is True for _, h in by_figure["Figs. 15c-e"])
+
+
+# --- subsets run as separate jobs (--fibrin) and analysed together (--combine) -----------------
+
+def _matching_results():
+    levels = sent.LEVELS[:4]
+    return {"high": _result("high", 0.02, 20.0), "middle": _result("middle", 0.012, 18.0),
+            "low": _result("low", 0.008, 16.0, levels, (0.1, 1.0, 2.0, 0.5))}
+
+
+def _quick_cfg():
+    cfg = sent.settings(True)
+    cfg["softening_control"] = True
+    return cfg
+
+
+def _finished_run(folder, results, names, comm, params=None):
+    """A finished quick sent-fibrin folder holding the synthetic cases ``names``, written as a
+    run writes them: curve, snapshots, the record with the fingerprint of the case as
+    run_fibrin builds it (of the case with ``params``, if given), and summary.json."""
+    import dataclasses
+
+    from clot_fenicsx.cases import write_curve
+    from clot_fenicsx.driver import case_fingerprint
+    from clot_fenicsx.studies import resume
+
+    study = Study("sent-fibrin", "synthetic", folder, quick=True)
+    for name in names:
+        r = results[name]
+        case = study.prepare(sent.fibrin_case(name, _quick_cfg()))
+        if params is not None:
+            case = dataclasses.replace(case, params=case.params.replace(**params))
+        fingerprint = case_fingerprint(case, case.model(), case.specimen(comm),
+                                       resume.run_fingerprint("sent-fibrin", True, case))
+        if comm.rank == 0:
+            write_curve(folder / "curves" / f"{r.name}.csv", r.curve)
+            for i, s in enumerate(r.snapshots):
+                s.save(folder / "snapshots" / f"{r.name}_{i}_u{s.displacement:g}.npz")
+            r.peak_snapshot.save(folder / "snapshots" / f"{r.name}_peak.npz")
+            r.last_snapshot.save(folder / "snapshots" / f"{r.name}_last.npz")
+            resume.write_record(folder, r, fingerprint)
+        study.results.append(r)
+    study.write()
+    return folder
+
+
+def _verdicts(claims):
+    return [(c["figure"], c["paper"], c["holds"]) for c in claims]
+
+
+def test_combined_jobs_give_the_statements_of_one_run(mpi_tmp_path, comm):
+    """Cases finished in two folders (high and middle in one, low in the other) analysed by
+    run_fibrin(combine=...): the same statements and verdicts as the three results analysed
+    in memory, the sources and their times recorded, the files copied."""
+    results = _matching_results()
+    a = _finished_run(mpi_tmp_path / "a", results, ["high", "middle"], comm)
+    b = _finished_run(mpi_tmp_path / "b", results, ["low"], comm)
+    out = mpi_tmp_path / "combined"
+    s = sent.run_fibrin(quick=True, out=out, combine=[a, b], plots=False)
+    assert list(s["cases"]) == ["fibrin_high", "fibrin_middle", "fibrin_low"]
+    reference = Study("sent-fibrin", "in memory", mpi_tmp_path / "ref", quick=True)
+    for r in results.values():  # the real quick specimen, as the combined cases have it
+        r.specimen = sent.fibrin_case(r.name[len("fibrin_"):], _quick_cfg()).specimen(comm)
+    fibrin_claims(reference, _quick_cfg(), results)
+    expected = [(c.figure, c.paper, c.holds) for c in reference.claims]
+    assert _verdicts(s["claims"]) == expected
+    assert len(expected) >= 8 and all(h is True for _, _, h in expected), expected
+    assert s["results"]["peak_force_N"] == pytest.approx([0.4, 0.216, 0.128])
+    assert [x["cases"] for x in s["combined_from"]] == [["fibrin_high", "fibrin_middle"],
+                                                        ["fibrin_low"]]
+    assert s["wall_time_s"] >= 3.0  # the three cases' 1 s each
+    assert (out / "curves" / "fibrin_low.csv").is_file()
+    assert len(list((out / "snapshots").glob("fibrin_low_*.npz"))) == 6
+
+
+def test_combine_refuses_missing_repeated_and_foreign_cases(mpi_tmp_path, comm):
+    from clot_fenicsx.checkpoint import CheckpointError
+
+    results = _matching_results()
+    a = _finished_run(mpi_tmp_path / "a", results, ["high", "middle"], comm)
+    b = _finished_run(mpi_tmp_path / "b", results, ["low"], comm)
+    with pytest.raises(ValueError, match="case fibrin_low must be finished in exactly one of "
+                       "the folders .*; found in none"):
+        sent.run_fibrin(quick=True, out=mpi_tmp_path / "c", combine=[a], plots=False)
+    with pytest.raises(ValueError, match="fibrin_low must be finished in exactly one"):
+        sent.run_fibrin(quick=True, out=mpi_tmp_path / "d", combine=[a, b, b], plots=False)
+    # a low-fibrin case finished with another parameter set is not this demo's case
+    other = _finished_run(mpi_tmp_path / "e", results, ["low"], comm, params={"n_fib": 0.2})
+    with pytest.raises(CheckpointError, match="fibrin_low .* finished with other settings"):
+        sent.run_fibrin(quick=True, out=mpi_tmp_path / "f", combine=[a, other], plots=False)
+    with pytest.raises(ValueError, match="not both"):
+        sent.run_fibrin(quick=True, out=mpi_tmp_path / "g", combine=[a, b], fibrin="low")
+
+
+def test_a_subset_runs_its_cases_and_only_their_statements(mpi_tmp_path, monkeypatch):
+    """run_fibrin(fibrin="low"): only the low-fibrin case runs (Study.run replaced by the
+    synthetic result), its statements are evaluated, the comparisons of the three are not."""
+    results = _matching_results()
+    ran = []
+
+    def run(self, case):
+        ran.append(case.name)
+        r = results[case.name[len("fibrin_"):]]
+        r.specimen = SimpleNamespace(dimensions=DIMENSIONS)
+        self.results.append(r)
+        return r
+
+    monkeypatch.setattr(Study, "run", run)
+    s = sent.run_fibrin(quick=True, out=mpi_tmp_path / "low", fibrin="low", plots=False)
+    assert ran == ["fibrin_low"] and list(s["cases"]) == ["fibrin_low"]
+    assert s["results"]["cases_run"] == ["low"]
+    figures = {c["figure"] for c in s["claims"]}
+    assert "Fig. 14" not in figures and {"Fig. 15a", "Fig. 16", "Fig. 18"} <= figures
+    assert all(c["holds"] is True for c in s["claims"]), s["claims"]
+    ran.clear()
+    s = sent.run_fibrin(quick=True, out=mpi_tmp_path / "hm", fibrin="middle,high", plots=False)
+    assert ran == ["fibrin_high", "fibrin_middle"] and s["claims"] == []
+    with pytest.raises(ValueError, match="unknown fibrin content"):
+        sent.run_fibrin(quick=True, out=mpi_tmp_path / "x", fibrin="medium", plots=False)

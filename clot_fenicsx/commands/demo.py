@@ -56,10 +56,14 @@ def register(subparsers) -> None:
     p.add_argument("--rates", metavar="LIST", default=None,
                    help="sent-rates only: the loading rates to run, e.g. 1/3,1/40,1/200 (mm/s; "
                    "default: all six, --quick: 1/3,1/40,1/200)")
+    p.add_argument("--fibrin", metavar="LIST", default=None,
+                   help="sent-fibrin only: the fibrin contents to run, e.g. middle or high,low "
+                   "(default all three; one job per content, analysed together with --combine)")
     p.add_argument("--combine", metavar="DIR", nargs="+", default=None,
-                   help="sent-rates only: analyse the cases of finished sent-rates runs (their "
-                   "output folders, e.g. subsets run as separate jobs with --rates) together, "
-                   "without running any case; writes the combined report to --out")
+                   help="sent-rates, sent-fibrin: analyse the cases of finished runs of the "
+                   "demo (their output folders, e.g. subsets run as separate jobs with --rates "
+                   "or --fibrin) together, without running any case; writes the combined "
+                   "report to --out")
     p.add_argument("--to-separation", action="store_true",
                    help="run every case until the specimen has separated (force below 5 %% of "
                    "its maximum and a broken band across it) instead of stopping at the "
@@ -152,8 +156,8 @@ def run(args) -> int:
 
 
 def _demo_options(args) -> tuple[dict, str | None]:
-    """The demo-specific keywords of ``run_demo`` (``rates``, ``combine``) and what is wrong
-    with them (None: nothing)."""
+    """The demo-specific keywords of ``run_demo`` (``rates``, ``fibrin``, ``combine``) and
+    what is wrong with them (None: nothing)."""
     options = {}
     if args.rates is not None:
         from clot_fenicsx.studies.sent import select_rates
@@ -165,13 +169,24 @@ def _demo_options(args) -> tuple[dict, str | None]:
         except ValueError as err:
             return options, str(err)
         options["rates"] = args.rates
+    if args.fibrin is not None:
+        from clot_fenicsx.studies.sent import select_fibrin
+
+        if args.name != "sent-fibrin":
+            return options, f"--fibrin applies to sent-fibrin only, not {args.name}"
+        try:
+            select_fibrin(args.fibrin)
+        except ValueError as err:
+            return options, str(err)
+        options["fibrin"] = args.fibrin
     if args.combine is not None:
-        if args.name != "sent-rates" or args.rates is not None:
-            return options, "--combine applies to sent-rates only, without --rates"
+        if args.name not in ("sent-rates", "sent-fibrin") or options:
+            return options, ("--combine applies to sent-rates and sent-fibrin only, without "
+                             "--rates / --fibrin")
         missing = [d for d in args.combine if not (Path(d) / "summary.json").is_file()]
         if missing:
             return options, (f"no summary.json in {', '.join(missing)} (--combine needs the "
-                             "output folders of finished sent-rates runs)")
+                             f"output folders of finished {args.name} runs)")
         options["combine"] = args.combine
     return options, None
 

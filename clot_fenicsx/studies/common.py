@@ -306,6 +306,45 @@ class Study:
         self.results.append(r)
         return r
 
+    def take_finished(self, case: Case, folders) -> CaseResult:
+        """``case`` read back from the record of the one folder in ``folders`` that finished
+        it (``cases/<case>/result.json``, written by a run of this demo, e.g. a subset run as
+        a separate job) instead of running it. The record's fingerprint must be that of the
+        case as this study builds it (same parameters, mesh, stepping and case options), else
+        a ``CheckpointError`` names what differs. Its curve and snapshots are copied here."""
+        import shutil
+
+        case = self.prepare(case)
+        found = [Path(f) for f in folders
+                 if (Path(f) / "cases" / case.name / demo_resume.RECORD).is_file()]
+        if len(found) != 1:
+            where = "none" if not found else ", ".join(map(str, found))
+            raise ValueError(f"case {case.name} must be finished in exactly one of the folders "
+                             f"{', '.join(map(str, folders))}; found in {where} "
+                             f"(cases/{case.name}/{demo_resume.RECORD})")
+        if any(r.name == case.name for r in self.results):
+            raise ValueError(f"case {case.name} is already in the study")
+        extra = demo_resume.run_fingerprint(self.name, self.quick, case)
+        r = demo_resume.finished_result(case, found[0], self.comm, extra)
+        if self.rank0:
+            for sub, pattern in (("curves", f"{r.name}.csv"), ("snapshots", f"{r.name}_*")):
+                for f in (found[0] / sub).glob(pattern):
+                    shutil.copy2(f, self.out / sub / f.name)
+        self.comm.barrier()
+        source = next((x for x in self.sources if x["folder"] == str(found[0])), None)
+        if source is None:
+            ranks = None
+            if self.rank0 and (found[0] / "summary.json").is_file():
+                ranks = json.loads((found[0] / "summary.json").read_text()).get("ranks")
+            source = {"folder": str(found[0]), "ranks": self.comm.bcast(ranks, root=0),
+                      "wall_time_s": 0.0, "cpu_time_s": 0.0, "cases": []}
+            self.sources.append(source)
+        source["wall_time_s"] += r.wall_time
+        source["cpu_time_s"] += r.cpu_time
+        source["cases"].append(r.name)
+        self.results.append(r)
+        return r
+
     def add_finished(self, folder) -> list[CaseResult]:
         """Add the cases of a finished run of this demo (its output folder) instead of running
         them; their curves and snapshots are copied into this study's folder."""

@@ -183,37 +183,70 @@ def _case(name, label, preset_name, rate, cfg, u_end, stop_drop, levels):
 
 # --------------------------------------------------------------------------- fibrin
 
+def select_fibrin(names) -> list[str]:
+    """The fibrin contents of :data:`FIBRIN` named by ``names`` ("high", "middle", "low" or a
+    string "high,low"), in the demo's order; an unknown or repeated name raises
+    ``ValueError`` listing the known ones."""
+    if isinstance(names, str):
+        names = [n for n in names.replace(" ", "").split(",") if n]
+    known = [name for name, _ in FIBRIN]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ValueError(f"unknown fibrin content(s) {', '.join(bad) or '(none given)'} for "
+                         f"sent-fibrin; known: {', '.join(known)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"fibrin contents given twice: {', '.join(names)}")
+    return [n for n in known if n in names]
+
+
+def fibrin_case(name: str, cfg: dict) -> Case:
+    """The case of fibrin content ``name`` (a name of :data:`FIBRIN`) under the settings
+    ``cfg`` (:func:`settings`, with ``softening_control``), as :func:`run_fibrin` runs it."""
+    n_fib = dict(FIBRIN)[name]
+    levels = cfg["levels"] if name == "low" else ()
+    case = _case(f"fibrin_{name}", f"n_fib = {n_fib:g} ({name})", name, RATE_10_MM_PER_MIN,
+                 cfg, cfg["u_end"], cfg["stop_drop"], levels)
+    return to_separation(case) if name in cfg["separated"] else case
+
+
 def run_fibrin(quick: bool = False, out="results/sent-fibrin", comm=None,
-               plots: bool = True, softening_control: bool = True) -> dict:
-    """Three fibrin contents at 10 mm/min (Figs. 14-18); returns the summary (every rank)."""
+               plots: bool = True, softening_control: bool = True, fibrin=None,
+               combine=None) -> dict:
+    """Three fibrin contents at 10 mm/min (Figs. 14-18); returns the summary (every rank).
+
+    ``fibrin``: run only these cases (see :func:`select_fibrin`; e.g. one job per case); the
+    statements comparing the contents need all three. ``combine``: output folders of such
+    runs; every case is read back from the one folder that finished it (its record's
+    fingerprint must be the case's as built here) instead of being run."""
     cfg = settings(quick)
     cfg["softening_control"] = softening_control
+    if combine and fibrin is not None:
+        raise ValueError("give either fibrin (to run) or combine (finished runs), not both")
+    names = select_fibrin(fibrin) if fibrin is not None else [n for n, _ in FIBRIN]
     study = Study("sent-fibrin", "Single-edge cracked specimens with three fibrin contents",
                   out, quick, comm, figures_paper="Figs. 14-18 (Sec. 4.2)",
                   softening_control=softening_control)
     study.section("Model and set-up", __doc__.split("\n\n", 1)[1])
     results = {}
-    for name, n_fib in FIBRIN:
-        levels = cfg["levels"] if name == "low" else ()
-        case = _case(f"fibrin_{name}", f"n_fib = {n_fib:g} ({name})", name, RATE_10_MM_PER_MIN,
-                     cfg, cfg["u_end"], cfg["stop_drop"], levels)
-        if name in cfg["separated"]:
-            case = to_separation(case)
-        results[name] = study.run(case)
-    order = [results[n] for n, _ in FIBRIN]  # high, middle, low
-    fmax = [r.peak.force for r in order]
-    uc = [r.peak.displacement for r in order]
+    for name in names:
+        case = fibrin_case(name, cfg)
+        results[name] = study.take_finished(case, combine) if combine else study.run(case)
+    order = [results[n] for n in names]  # high, middle, low (those run)
     study.numbers.update({
-        "n_fib": [n for _, n in FIBRIN],
-        "peak_force_N": fmax,
-        "critical_displacement_mm": uc,
+        "cases_run": names,
+        "n_fib": [n for name, n in FIBRIN if name in names],
+        "peak_force_N": [r.peak.force for r in order],
+        "critical_displacement_mm": [r.peak.displacement for r in order],
         "peak_passed": [r.peak.passed for r in order],
         "crack": {r.name: crack_measures(r) for r in order},
     })
+    if len(names) < len(FIBRIN):
+        study.section("Cases run", f"Only {', '.join(names)} (``--fibrin``): the statements "
+                      "that compare the three contents need all of them; analyse separate "
+                      "jobs together with ``--combine``.")
     fibrin_claims(study, cfg, results)
-    low = results["low"]
     if plots and study.rank0:
-        _fibrin_figures(study, order, low)
+        _fibrin_figures(study, order, results.get("low"))
     return study.write()
 
 
@@ -224,6 +257,8 @@ def _fibrin_figures(study, order, low):
                                     "Fig. 14: force-displacement, three fibrin contents"),
                 xlabel="load-pin displacement u_y (mm)", ylabel="force (N, 6.5 mm thick)",
                 title="single-edge cracked specimen, 10 mm/min")
+    if low is None:  # the fields of Figs. 15-18 are those of the low-fibrin case
+        return
     snaps = list(low.snapshots) + [low.peak_snapshot, low.last_snapshot]
     snaps = [s for s in snaps if s is not None]
     titles = [s.label for s in snaps]

@@ -27,7 +27,19 @@ PRESSURE_TURN, FLOW_LEVEL = 15.0, 20.0
 
 
 def fibrin_claims(study, cfg, results: dict) -> None:
-    """Every statement of Figs. 14-18 on the three cases (``results``: name -> CaseResult)."""
+    """Every statement of Figs. 14-18 on the three cases (``results``: name -> CaseResult):
+    those comparing the contents when all three are there, those of the low-fibrin
+    specimen's fields when it is."""
+    if all(n in results for n in ("high", "middle", "low")):
+        _comparison_claims(study, cfg, results)
+    if "low" in results:
+        _low_fibrin_claims(study, results["low"])
+        _tip_claims(study, results["low"])
+
+
+def _comparison_claims(study, cfg, results: dict) -> None:
+    """Fig. 14: strength, critical stretch and force at equal stretch against the fibrin
+    content; that every case run to separation separates from the notch."""
     order = [results[n] for n in ("high", "middle", "low")]
     fmax = [r.peak.force for r in order]
     uc = [r.peak.displacement for r in order]
@@ -43,9 +55,6 @@ def fibrin_claims(study, cfg, results: dict) -> None:
     _equal_stretch_claim(study, order)
     if len(cfg["separated"]) > 1:
         _all_separate_claim(study, [results[n] for n in cfg["separated"]])
-    low = results["low"]
-    _low_fibrin_claims(study, low)
-    _tip_claims(study, low)
 
 
 def _low_fibrin_claims(study, low):
