@@ -30,7 +30,9 @@ def versions() -> dict:
         "basix": basix.__version__, "ffcx": ffcx.__version__, "ufl": ufl.__version__,
         "petsc": ".".join(str(v) for v in PETSc.Sys.getVersion()),
         "numpy": np.__version__, "python": platform.python_version(),
-        "mpi": MPI.Get_library_version().splitlines()[0].strip(),
+        # Open MPI's string carries its C terminator (a NUL byte), which would make every
+        # CSV header that quotes it a binary file to grep and friends
+        "mpi": MPI.Get_library_version().replace("\x00", "").splitlines()[0].strip(),
     }
 
 

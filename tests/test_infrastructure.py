@@ -238,3 +238,13 @@ def test_ci_gives_each_lane_a_share_of_the_heavy_tests():
     ci = (ROOT / ".ci" / "run").read_text()
     for lane in conftest.CI_LANES:
         assert ci.count(f"{conftest.CI_LANE_VARIABLE}={lane}") == 1, lane
+
+
+def test_run_metadata_is_printable_text(comm):
+    """The versions written into every CSV header and summary.json are printable text (Open
+    MPI's library string ends in a NUL byte, which made history.csv a binary file)."""
+    from clot_fenicsx.metadata import run_metadata
+
+    for key, value in run_metadata(comm).items():
+        text = value if isinstance(value, str) else repr(value)
+        assert text.isprintable(), (key, text)
