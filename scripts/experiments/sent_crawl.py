@@ -19,6 +19,8 @@ DEMO_FINGERPRINT=1 (write checkpoints with the demo's fingerprint, so that
 `clot-fenicsx demo sent-fibrin --crack-h-min H --resume` continues the case: give the demo's
 levels and mesh; ANY_PARAMETERS=1 once to convert a checkpoint written without it);
 LEVELS="10,15,..." (snapshot levels in mm; default: the demo's for low fibrin, none else);
+FD_CHECK=n (at the first n stalled Newton solves, a flat residual plateau, compare the residual
+along the Newton direction with its linearization per field: is the Jacobian consistent);
 candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
 cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), LAGGED_HANDOVER=1 (the nonlocal source's
 breaking weight at the committed damage), ERODE_WEIGHT=w (hold the displacement dofs whose
@@ -202,8 +204,79 @@ def nan_capture(count, problem_box):
     solver_module.NonlinearSolver._residual = patched
 
 
+def fd_check(count):
+    """At the last iterate of the first ``count`` failed Newton solves, compare the residual
+    along the Newton direction dx with its linearization: m(eps) = R(x + eps dx) -
+    (1 - eps) R(x). A consistent Jacobian gives |m| / eps -> 0 as eps -> 0; print |m| / eps
+    per field (u, p, Ybar) and where it is largest. Serial only."""
+    from petsc4py import PETSc
+
+    solve = solver_module.NonlinearSolver.solve
+    seen = {"n": 0}
+
+    def patched(self, *args, **kwargs):
+        try:
+            return solve(self, *args, **kwargs)
+        except solver_module.SolverError:
+            norms = self._norms
+            flat = (len(norms) >= 5 and np.all(np.isfinite(norms))
+                    and abs(norms[-1] - norms[-3]) <= 1e-3 * norms[-1])
+            if flat and seen["n"] < count:  # the stall: a plateau no Newton step reduces
+                seen["n"] += 1
+                _fd_report(self, PETSc)
+            raise
+    solver_module.NonlinearSolver.solve = patched
+
+
+def _fd_report(s, PETSc):
+    W = s.w.function_space
+    x0 = s.x.copy()
+    r0 = s.b.duplicate()
+    s._residual(None, x0, r0)
+    A = s.A.duplicate()
+    s._jacobian(None, x0, A, A)
+    ksp = PETSc.KSP().create(COMM)
+    ksp.setOperators(A)
+    ksp.setType("preonly")
+    ksp.getPC().setType("lu")
+    ksp.getPC().setFactorSolverType("mumps")
+    dx = r0.duplicate()
+    ksp.solve(-r0, dx)
+    maps, coords = [], np.zeros((r0.getLocalSize() + 100000, 3))
+    for i in range(3):
+        Vi, mi = W.sub(i).collapse()
+        mi = np.asarray(mi)
+        bs = Vi.dofmap.index_map_bs
+        coords[mi] = Vi.tabulate_dof_coordinates()[np.arange(len(mi)) // bs]
+        maps.append(mi[mi < r0.getLocalSize()])
+    n0 = r0.norm()
+    print(f"FD check at |R| = {n0:.3e}, |dx| = {dx.norm():.3e}; per field |R|: " + ", ".join(
+        f"{nm} {np.linalg.norm(r0.array[m]):.2e}" for nm, m in zip("u p Y".split(), maps)),
+        flush=True)
+    for eps in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5):
+        x = x0.copy()
+        x.axpy(eps, dx)
+        r = r0.duplicate()
+        s._residual(None, x, r)
+        mis = r.array - (1 - eps) * r0.array
+        parts = ", ".join(f"{nm} {np.linalg.norm(mis[m]) / eps:.2e}"
+                          for nm, m in zip("u p Y".split(), maps))
+        i = int(np.argmax(np.abs(mis)))
+        field = next(nm for nm, m in zip("u p Y".split(), maps) if np.any(m == i))
+        print(f"  eps {eps:.0e}: |R(x+eps dx)| = {r.norm():.3e}, |m|/eps: {parts}; largest "
+              f"at a {field} dof ({coords[i][0]:.3f}, {coords[i][1]:.3f}) "
+              f"|m|/eps = {abs(mis[i]) / eps:.2e}", flush=True)
+    s._residual(None, x0, r0)  # leave w at the failed iterate
+    for v in (r0, dx):
+        v.destroy()
+    ksp.destroy()
+    A.destroy()
+
+
 def main():
     case = make_case()
+    if int(env("FD_CHECK", "0")):
+        fd_check(int(env("FD_CHECK")))
     if env("ANY_PARAMETERS"):
         import clot_fenicsx.checkpoint as ck
         ck.fingerprint_differences = lambda *a, **k: []
