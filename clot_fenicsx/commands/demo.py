@@ -159,26 +159,20 @@ def _demo_options(args) -> tuple[dict, str | None]:
     """The demo-specific keywords of ``run_demo`` (``rates``, ``fibrin``, ``combine``) and
     what is wrong with them (None: nothing)."""
     options = {}
-    if args.rates is not None:
-        from clot_fenicsx.studies.sent import select_rates
+    from clot_fenicsx.studies.sent import select_fibrin, select_rates
 
-        if args.name != "sent-rates":
-            return options, f"--rates applies to sent-rates only, not {args.name}"
+    for option, demo, select in (("rates", "sent-rates", select_rates),
+                                 ("fibrin", "sent-fibrin", select_fibrin)):
+        value = getattr(args, option)
+        if value is None:
+            continue
+        if args.name != demo:
+            return options, f"--{option} applies to {demo} only, not {args.name}"
         try:
-            select_rates(args.rates)
+            select(value)
         except ValueError as err:
             return options, str(err)
-        options["rates"] = args.rates
-    if args.fibrin is not None:
-        from clot_fenicsx.studies.sent import select_fibrin
-
-        if args.name != "sent-fibrin":
-            return options, f"--fibrin applies to sent-fibrin only, not {args.name}"
-        try:
-            select_fibrin(args.fibrin)
-        except ValueError as err:
-            return options, str(err)
-        options["fibrin"] = args.fibrin
+        options[option] = value
     if args.combine is not None:
         if args.name not in ("sent-rates", "sent-fibrin") or options:
             return options, ("--combine applies to sent-rates and sent-fibrin only, without "

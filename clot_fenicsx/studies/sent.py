@@ -103,19 +103,26 @@ def settings(quick: bool) -> dict:
     return crack_mesh(dict(QUICK if quick else FULL))
 
 
+def _named(names, known, what: str, plural: str, demo: str, unit: str = "") -> list[str]:
+    """``names`` (a list, or a comma-separated string) checked against ``known``: an unknown,
+    missing or repeated name raises ``ValueError`` listing the known ones."""
+    if isinstance(names, str):
+        names = [n for n in names.replace(" ", "").split(",") if n]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ValueError(f"unknown {what}(s) {', '.join(bad) or '(none given)'} for {demo}; "
+                         f"known{unit}: {', '.join(known)}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"{plural} given twice: {', '.join(names)}")
+    return list(names)
+
+
 def select_rates(names) -> list[tuple[float, str]]:
     """The entries of :data:`RATES` named by ``names`` ("1/3", "1/40", ... or a string
     "1/3,1/40"), fastest first (the order the rate claims assume); an unknown name raises
     ``ValueError`` listing the known ones."""
-    if isinstance(names, str):
-        names = [n for n in names.replace(" ", "").split(",") if n]
     known = {text: (rate, text) for rate, text in RATES}
-    bad = [n for n in names if n not in known]
-    if bad or not names:
-        raise ValueError(f"unknown loading rate(s) {', '.join(bad) or '(none given)'} for "
-                         f"sent-rates; known (mm/s): {', '.join(known)}")
-    if len(set(names)) != len(names):
-        raise ValueError(f"loading rates given twice: {', '.join(names)}")
+    names = _named(names, known, "loading rate", "loading rates", "sent-rates", " (mm/s)")
     return sorted((known[n] for n in names), reverse=True)
 
 
@@ -187,15 +194,8 @@ def select_fibrin(names) -> list[str]:
     """The fibrin contents of :data:`FIBRIN` named by ``names`` ("high", "middle", "low" or a
     string "high,low"), in the demo's order; an unknown or repeated name raises
     ``ValueError`` listing the known ones."""
-    if isinstance(names, str):
-        names = [n for n in names.replace(" ", "").split(",") if n]
     known = [name for name, _ in FIBRIN]
-    bad = [n for n in names if n not in known]
-    if bad or not names:
-        raise ValueError(f"unknown fibrin content(s) {', '.join(bad) or '(none given)'} for "
-                         f"sent-fibrin; known: {', '.join(known)}")
-    if len(set(names)) != len(names):
-        raise ValueError(f"fibrin contents given twice: {', '.join(names)}")
+    names = _named(names, known, "fibrin content", "fibrin contents", "sent-fibrin")
     return [n for n in known if n in names]
 
 
