@@ -42,7 +42,6 @@ from clot_fenicsx import compat, driver, simulation
 from clot_fenicsx import solver as solver_module
 from clot_fenicsx.checkpoint import CheckpointPolicy, Interrupted
 from clot_fenicsx.studies import sent
-from clot_fenicsx.studies.common import to_separation
 
 env = os.environ.get
 COMM = MPI.COMM_WORLD
@@ -60,14 +59,14 @@ def value(v):
 def make_case():
     cfg = sent.settings(False)
     cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
-    fibrin = env("FIBRIN", "high")
-    # snapshot levels as the demo's (low fibrin only); on a resume pass only those above the
-    # checkpoint's u_y, or the first step after it takes the levels below
-    levels = cfg["levels"] if fibrin == "low" else ()
+    cfg["softening_control"] = True
+    # the demo's case (to separation; snapshot levels for low fibrin only); LEVELS replaces
+    # the levels: on a resume pass only those above the checkpoint's u_y, or the first step
+    # after it takes the levels below
+    case = sent.fibrin_case(env("FIBRIN", "high"), cfg)
     if env("LEVELS") is not None:
-        levels = tuple(float(v) for v in filter(None, env("LEVELS").split(",")))
-    case = to_separation(sent._case(f"fibrin_{fibrin}", fibrin, fibrin, sent.RATE_10_MM_PER_MIN,
-                                    cfg, cfg["u_end"], cfg["stop_drop"], levels))
+        case = dataclasses.replace(case, snapshots=tuple(
+            float(v) for v in filter(None, env("LEVELS").split(","))))
     over = {k: value(v) for k, v in pairs(env("PARAMS"))}
     petsc = dict(case.petsc_options or {}, **dict(pairs(env("PETSC"))))
     return dataclasses.replace(case, params=case.params.replace(**over), petsc_options=petsc)
