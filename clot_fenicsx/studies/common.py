@@ -312,7 +312,6 @@ class Study:
         a separate job) instead of running it. The record's fingerprint must be that of the
         case as this study builds it (same parameters, mesh, stepping and case options), else
         a ``CheckpointError`` names what differs. Its curve and snapshots are copied here."""
-        import shutil
 
         case = self.prepare(case)
         found = [Path(f) for f in folders
@@ -326,11 +325,7 @@ class Study:
             raise ValueError(f"case {case.name} is already in the study")
         extra = demo_resume.run_fingerprint(self.name, self.quick, case)
         r = demo_resume.finished_result(case, found[0], self.comm, extra)
-        if self.rank0:
-            for sub, pattern in (("curves", f"{r.name}.csv"), ("snapshots", f"{r.name}_*")):
-                for f in (found[0] / sub).glob(pattern):
-                    shutil.copy2(f, self.out / sub / f.name)
-        self.comm.barrier()
+        self._copy_case_files(found[0], [r.name])
         source = next((x for x in self.sources if x["folder"] == str(found[0])), None)
         if source is None:
             ranks = None
@@ -345,10 +340,21 @@ class Study:
         self.results.append(r)
         return r
 
+    def _copy_case_files(self, src: Path, names) -> None:
+        """Copy the curves and snapshots of the cases ``names`` of the demo folder ``src``
+        into this study's folder (rank 0). Collective."""
+        import shutil
+
+        if self.rank0:
+            for name in names:
+                for sub, pattern in (("curves", f"{name}.csv"), ("snapshots", f"{name}_*")):
+                    for f in (src / sub).glob(pattern):
+                        shutil.copy2(f, self.out / sub / f.name)
+        self.comm.barrier()
+
     def add_finished(self, folder) -> list[CaseResult]:
         """Add the cases of a finished run of this demo (its output folder) instead of running
         them; their curves and snapshots are copied into this study's folder."""
-        import shutil
 
         summary, results = load_results(folder)
         if summary["demo"] != self.name or summary["quick"] != self.quick:
@@ -362,13 +368,7 @@ class Study:
         twice = [r.name for r in results if r.name in known]
         if twice:
             raise ValueError(f"case(s) {', '.join(twice)} of {folder} are already in the study")
-        if self.rank0:
-            src = Path(folder)
-            for r in results:
-                for sub, pattern in (("curves", f"{r.name}.csv"), ("snapshots", f"{r.name}_*")):
-                    for f in (src / sub).glob(pattern):
-                        shutil.copy2(f, self.out / sub / f.name)
-        self.comm.barrier()
+        self._copy_case_files(Path(folder), [r.name for r in results])
         self.sources.append({"folder": str(folder), "ranks": summary["ranks"],
                              "wall_time_s": summary["wall_time_s"],
                              "cpu_time_s": summary["cpu_time_s"],
