@@ -13,7 +13,8 @@ J = det F, C^{-1} = F^{-1} F^{-T}:
       int (J - J_n) q dV + dt int J k C^{-1} Grad p . Grad q dV = 0
   (impermeable faces are the natural condition; drained faces have p = 0); the model's
   ``crack_drainage`` c adds dt int c p q dV (broken points exchanging fluid with the open
-  crack at the ambient pressure 0);
+  crack at the ambient pressure 0), and its ``crack_storage`` S adds int S (p - p_n) q dV
+  (their fluid held with a compliance, a term that does not fade with dt);
 * nonlocal equation (equ:evolution_nonlocal_Y) divided by beta_d, in the current
   configuration, with zero microtraction on the boundary (natural condition):
       int (Ybar - Y_eqv) z J dV + int l^2 J C^{-1} Grad Ybar . Grad z dV = 0,
@@ -68,7 +69,7 @@ class CoupledForms:
         self.t = fem.Constant(mesh, 0.0)
 
         u, p, Yb = ufl.split(self.w)
-        u_n, _, _ = ufl.split(self.w_n)
+        u_n, p_n, _ = ufl.split(self.w_n)
         v, q, z = ufl.TestFunctions(self.W)
         self.u, self.p, self.Ybar = u, p, Yb
         self.v, self.q, self.z = v, q, z
@@ -112,6 +113,9 @@ class CoupledForms:
         drainage = model.crack_drainage(s)
         if drainage is not None:  # broken points drain into the open crack (p -> 0)
             R_p += self.dt * drainage * p * q * dx
+        storage = model.crack_storage(s)
+        if storage is not None:  # ... and hold their fluid with a compliance (any dt)
+            R_p += storage * (p - p_n) * q * dx
         self.darcy_velocity = -k * (F2inv.T * ufl.grad(p))  # w_F (current config), mm/s
 
         R_y = self._nonlocal_residual(s, J, Cinv)

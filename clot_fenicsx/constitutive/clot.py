@@ -60,6 +60,7 @@ import ufl
 from .backend import ufl_backend
 from .cells import BloodCells
 from .compaction import compaction_barrier, compaction_lame, compaction_xi
+from .crack_fluid import CrackFluid
 from .damage import Damage
 from .fibrin import FibrinNetwork
 from .permeability import Permeability
@@ -94,6 +95,7 @@ class ClotModel:
         # residual solid of broken points (f_res > 0): see ``residual_moduli``
         self.f_res = self.damage.f_res
         self.mu_res, self.lambda_res = self.residual_moduli()
+        self.crack_fluid = CrackFluid.from_parameters(params, self.damage, self.mu_res)
         # compaction barriers degraded by damage (the paper) or kept intact
         self.degrade_compaction = bool(params.degrade_compaction)
         self._initial_moduli = None  # see initial_moduli
@@ -420,17 +422,14 @@ class ClotModel:
         return Y + guard * ufl.sqrt(J - self.fibrin.J_cp)
 
     def crack_drainage(self, s: MaterialState):
-        """Coefficient c (1/(MPa s)) of the fluid exchange c p of broken points with the open
-        crack, at the ambient pressure (tau_drain > 0, f_res > 0; else None): c = w_d /
-        (tau_drain mu_r), w_d = ``Damage.breaking_ramp`` with ``drain_onset`` (1: the
-        breaking weight). Without it an opening band in a specimen with impermeable faces
-        sucks in fluid, and its tangent has a mechanism (docs/fracture.md)."""
-        if not (self.params.tau_drain > 0.0 and self.f_res > 0.0):
-            return None
-        mu_r, _ = self.residual_moduli()
-        _, H_TC, _ = self.switches_of(s)
-        weight = self.damage.breaking_ramp(s.d, H_TC, self.params.drain_onset, ufl_backend())
-        return weight / (self.params.tau_drain * mu_r)
+        """c (1/(MPa s)) of the drainage c p of broken points into the open crack, or None
+        (``crack_fluid.CrackFluid``)."""
+        return self.crack_fluid.drainage(s.d, self.switches_of(s)[1])
+
+    def crack_storage(self, s: MaterialState):
+        """S (1/MPa) of the storage S (p - p_n) of broken points, or None
+        (``crack_fluid.CrackFluid``)."""
+        return self.crack_fluid.storage(s.d, self.switches_of(s)[1])
 
     def initial_moduli(self) -> tuple[float, float]:
         """(mu_0, lambda_0), MPa: the small-strain moduli of the **intact, instantaneous**

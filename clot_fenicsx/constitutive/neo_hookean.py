@@ -71,6 +71,10 @@ class NeoHookeanSolid:
         """None: no broken points."""
         return None
 
+    def crack_storage(self, s):
+        """None: no broken points."""
+        return None
+
     def damage_energy_release(self, s):
         """None: no damage."""
         return None

@@ -142,6 +142,12 @@ class MaterialModel(Protocol):
         the open crack); None for none."""
         ...
 
+    def crack_storage(self, s: MaterialState):
+        """Coefficient S >= 0 (1/MPa, UFL) of a storage S (p - p_n) per unit reference
+        volume in the volume balance (the fluid of broken points held with a compliance);
+        None for none."""
+        ...
+
     def damage_energy_release(self, s: MaterialState):
         """The energy released per unit damage increase, Y^fib + Y^m = -(1/J) dW/dd (UFL,
         MPa: per unit current volume; the crack measures' dissipation); None for a model

@@ -234,6 +234,14 @@ class ClotParameters:
         "points drain), larger values let nearly broken points drain too",
         "not in the paper: softening control of full damage (docs/parameters.md)",
         "softening_control", AT_LEAST_ONE)
+    crack_storage: float = _param(
+        0.0, "s_crack", "-",
+        "storage of broken points: the pore pressure of a point with drainage weight s (as "
+        "for τ_drain) changes over a step with a compliance s_crack s/μ_r, a term "
+        "s_crack s (p − p_n)/μ_r per unit volume in the volume balance that, unlike the "
+        "drainage, does not fade as the time step is cut; needs f_res > 0; 0 = off",
+        "not in the paper: softening control of full damage (docs/parameters.md)",
+        "softening_control", NON_NEGATIVE)
 
     # ---- validation ------------------------------------------------------------------
     def __post_init__(self) -> None:

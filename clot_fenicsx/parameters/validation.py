@@ -127,6 +127,12 @@ def check_consistency(p, tolerance: float) -> None:
             f"{p.f_res!r}: a point is broken only with f_res > 0 (docs/parameters.md, "
             f"\"Loading past the peak force\"); set f_res > 0 or tau_drain = 0", "tau_drain",
             p.tau_drain)
+    if p.crack_storage > 0.0 and p.f_res <= 0.0:
+        raise ParameterError(
+            f"crack_storage = {p.crack_storage!r} acts at broken points, but f_res = "
+            f"{p.f_res!r}: a point is broken only with f_res > 0 (docs/parameters.md, "
+            f"\"Loading past the peak force\"); set f_res > 0 or crack_storage = 0",
+            "crack_storage", p.crack_storage)
     # beta_0 = L^-1(Lambda_0/sqrt(n)) with Lambda_0 = lambda_sw0 at the undeformed state
     # (lambda_fm = 1) exists only below the locking stretch sqrt(n).
     if p.lambda_sw0 >= math.sqrt(p.n_monomer):
