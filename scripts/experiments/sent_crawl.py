@@ -14,7 +14,8 @@ from a copy:
 Environment: OUT (folder), RESUME=1 (continue from OUT's checkpoint), ANY_PARAMETERS=1
 (accept a checkpoint written with other parameters), PARAMS="name=value,..." (parameter
 overrides), PETSC="option=value,..." (solver options), MESH="h_min=0.1,..." (mesh options of
-meshes.build("single_edge_crack", resolution="paper")), CHECKPOINT_MINUTES (default 5);
+meshes.build("single_edge_crack", resolution="paper")), QUICK=1 (the quick demo's settings and
+mesh instead of the paper-resolution ones), CHECKPOINT_MINUTES (default 5);
 DEMO_FINGERPRINT=1 (write checkpoints with the demo's fingerprint, so that
 `clot-fenicsx demo sent-fibrin --crack-h-min H --resume` continues the case: give the demo's
 levels and mesh; ANY_PARAMETERS=1 once to convert a checkpoint written without it);
@@ -22,7 +23,8 @@ LEVELS="10,15,..." (snapshot levels in mm; default: the demo's for low fibrin, n
 FD_CHECK=n (at the first n stalled Newton solves, a flat residual plateau, compare the residual
 along the Newton direction with its linearization per field: is the Jacobian consistent);
 candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
-cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), LAGGED_HANDOVER=1 (the nonlocal source's
+cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), P_LIMIT=c (clip the pressure updates to
++-c MPa), LAGGED_HANDOVER=1 (the nonlocal source's
 breaking weight at the committed damage), ERODE_WEIGHT=w (hold the displacement dofs whose
 cells all have breaking weight >= w at every point); NAN_CAPTURE=n (print the points whose
 driving force is NaN at the first n NaN residuals after t = 54.03 s).
@@ -57,8 +59,9 @@ def value(v):
 
 
 def make_case():
-    cfg = sent.settings(False)
-    cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
+    cfg = sent.settings(env("QUICK") == "1")
+    if env("MESH") is not None:
+        cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
     cfg["softening_control"] = True
     # the demo's case (to separation; snapshot levels for low fibrin only); LEVELS replaces
     # the levels: on a resume pass only those above the checkpoint's u_y, or the first step
@@ -82,7 +85,7 @@ def after_build(hook):
     driver.CaseRun._build = patched
 
 
-def step_limiter(pb, alpha, ybar_limit):
+def step_limiter(pb, alpha, ybar_limit, p_limit=0.0):
     """A line-search pre-check: each displacement node's update at most alpha h."""
     W, msh = pb.W, pb.mesh
     tdim = msh.topology.dim
@@ -101,6 +104,8 @@ def step_limiter(pb, alpha, ybar_limit):
     limit = alpha * h_dof[nodes[:, 0]]
     ydofs = np.unique(compat.cell_dofs(W.sub(2)).ravel())
     ydofs = ydofs[ydofs < n_owned]
+    pdofs = np.unique(compat.cell_dofs(W.sub(1)).ravel())
+    pdofs = pdofs[pdofs < n_owned]
 
     def precheck(x, y, *args):  # PETSc steps to x - lambda y
         a = y.array
@@ -111,6 +116,8 @@ def step_limiter(pb, alpha, ybar_limit):
             a[nodes[:, 1]] *= f
         if ybar_limit > 0:
             a[ydofs] = np.clip(a[ydofs], -ybar_limit, ybar_limit)
+        if p_limit > 0:
+            a[pdofs] = np.clip(a[pdofs], -p_limit, p_limit)
         return True
     pb.solver.snes.setLineSearchPreCheck(precheck)
 
@@ -280,8 +287,9 @@ def main():
         import clot_fenicsx.checkpoint as ck
         ck.fingerprint_differences = lambda *a, **k: []
     alpha, ybar_limit = float(env("STEP_LIMIT", "0")), float(env("YBAR_LIMIT", "0"))
-    if alpha > 0 or ybar_limit > 0:
-        after_build(lambda pb: step_limiter(pb, alpha, ybar_limit))
+    p_limit = float(env("P_LIMIT", "0"))
+    if alpha > 0 or ybar_limit > 0 or p_limit > 0:
+        after_build(lambda pb: step_limiter(pb, alpha, ybar_limit, p_limit))
     if env("LAGGED_HANDOVER"):
         lagged_handover()
     if float(env("ERODE_WEIGHT", "0")) > 0:
