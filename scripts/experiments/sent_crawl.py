@@ -23,11 +23,13 @@ LEVELS="10,15,..." (snapshot levels in mm; default: the demo's for low fibrin, n
 FD_CHECK=n (at the first n stalled Newton solves, a flat residual plateau, compare the residual
 along the Newton direction with its linearization per field: is the Jacobian consistent);
 candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
-cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), P_LIMIT=c (clip the pressure updates to
-+-c MPa), LAGGED_HANDOVER=1 (the nonlocal source's
-breaking weight at the committed damage), ERODE_WEIGHT=w (hold the displacement dofs whose
-cells all have breaking weight >= w at every point); NAN_CAPTURE=n (print the points whose
-driving force is NaN at the first n NaN residuals after t = 54.03 s).
+cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), P_LIMIT=c (clip the pressure updates to +-c
+MPa), PERM_CAP=J_c (the permeability k(J) taken at the smoothed min(J, J_c), J / (1 +
+(J/J_c)^4)^(1/4): an opened cell's k stops growing like J^2.2), LAGGED_LENGTH=1 (the nonlocal
+length l^2 = c_d0/beta_d t(d~) at the committed damage d_n, not d(Ybar)), LAGGED_HANDOVER=1
+(the nonlocal source's breaking weight at the committed damage), ERODE_WEIGHT=w (hold the
+displacement dofs whose cells all have breaking weight >= w at every point); NAN_CAPTURE=n
+(print the points whose driving force is NaN at the first n NaN residuals after t = 54.03 s).
 Stop it by signalling the ranks, not mpirun: pkill -TERM -f "^.venv/bin/python scripts/exp".
 """
 
@@ -120,6 +122,31 @@ def step_limiter(pb, alpha, ybar_limit, p_limit=0.0):
             a[pdofs] = np.clip(a[pdofs], -p_limit, p_limit)
         return True
     pb.solver.snes.setLineSearchPreCheck(precheck)
+
+
+def permeability_cap(J_c):
+    """ClotModel.permeability_of at J / (1 + (J/J_c)^4)^(1/4) (~ min(J, J_c), smooth)."""
+    from clot_fenicsx.constitutive import clot
+
+    def patched(self, J):
+        return self.permeability(J / (1.0 + (J / J_c) ** 4) ** 0.25)
+    clot.ClotModel.permeability_of = patched
+
+
+def lagged_length():
+    """ClotModel.regularization evaluated at the committed damage inside the forms."""
+    from clot_fenicsx import forms
+
+    residual = forms.CoupledForms._nonlocal_residual
+
+    def patched(self, s, J, Cinv):
+        regularization = self.model.regularization
+        self.model.regularization = lambda d: regularization(s.d_switch)
+        try:
+            return residual(self, s, J, Cinv)
+        finally:
+            del self.model.regularization
+    forms.CoupledForms._nonlocal_residual = patched
 
 
 def lagged_handover():
@@ -290,6 +317,10 @@ def main():
     p_limit = float(env("P_LIMIT", "0"))
     if alpha > 0 or ybar_limit > 0 or p_limit > 0:
         after_build(lambda pb: step_limiter(pb, alpha, ybar_limit, p_limit))
+    if float(env("PERM_CAP", "0")) > 0:
+        permeability_cap(float(env("PERM_CAP")))
+    if env("LAGGED_LENGTH"):
+        lagged_length()
     if env("LAGGED_HANDOVER"):
         lagged_handover()
     if float(env("ERODE_WEIGHT", "0")) > 0:
