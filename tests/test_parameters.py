@@ -71,6 +71,7 @@ TABLE_VALUES = {
     "tau_drain": 0.0,
     "drain_onset": 1.0,
     "crack_storage": 0.0,
+    "permeability_cap": 0.0,
 }
 N_FIB = {"low": 0.15, "middle": 0.35, "high": 0.643}
 FIELD_NAMES = [f.name for f in dataclasses.fields(ClotParameters)]

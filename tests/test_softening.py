@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import SubField, global_max, notched_half_strip, tagged_rectangle
+import ufl
+from helpers import SubField, global_max, integral, notched_half_strip, tagged_rectangle
 from mpi4py import MPI
 
 from clot_fenicsx.boundary import Displacement
@@ -353,6 +354,37 @@ def test_broken_points_store_their_fluid_at_any_time_step():
 def test_crack_storage_without_broken_points_is_refused():
     with pytest.raises(ValueError, match="crack_storage.*f_res"):
         CONTROLLED.with_overrides({"crack_storage": 1.0, "f_res": 0.0, "tau_drain": 0.0})
+
+
+def test_permeability_cap_holds_opened_cells_near_k_of_the_cap():
+    """permeability_cap J_k: k(J)/(1 + (J/J_k)^4)^(1/4) stays below k(J_k), tends to it for
+    J >> J_k, is monotone, and moves intact material (J = 1) by 1.2/J_k^4 only; the UFL
+    form the Darcy flux uses gives the same values as the floats."""
+    from dolfinx import fem, mesh
+
+    from clot_fenicsx.constitutive.permeability import Permeability
+
+    plain = Permeability.from_parameters(preset("low"))
+    for J_k in (5.0, 10.0):
+        p = preset("low").with_overrides({"permeability_cap": J_k})
+        capped = ClotModel(p).permeability
+        J = np.geomspace(1.0, 1e4, 200)
+        k = capped(J)
+        assert np.all(np.diff(k) > 0.0)
+        assert np.all(k < plain(J_k)) and k[-1] == pytest.approx(plain(J_k), rel=1e-12)
+        assert plain(1e4) / k[-1] > 1e4 / J_k  # uncapped it grows faster than J
+        assert capped(1.0) / plain(1.0) - 1.0 == pytest.approx(-1.2 / J_k**4, rel=0.02)
+    msh = mesh.create_unit_square(WORLD, 1, 1)
+    model = ClotModel(preset("low").with_overrides({"permeability_cap": 5.0}))
+    for J in (1.0, 3.0, 428.0):
+        value = integral(msh, model.permeability_of(fem.Constant(msh, J)), ufl.dx)
+        assert value == pytest.approx(float(model.permeability_of(J)), rel=1e-12)
+
+
+def test_permeability_cap_of_intact_material_is_refused():
+    with pytest.raises(ValueError, match="permeability_cap = 1.5.*intact.*>= 2"):
+        preset("low").with_overrides({"permeability_cap": 1.5})
+    assert preset("low").with_overrides({"permeability_cap": 2.0}).permeability_cap == 2.0
 
 
 def test_drain_onset_below_one_is_refused():

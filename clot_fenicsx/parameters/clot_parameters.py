@@ -242,6 +242,14 @@ class ClotParameters:
         "drainage, does not fade as the time step is cut; needs f_res > 0; 0 = off",
         "not in the paper: softening control of full damage (docs/parameters.md)",
         "softening_control", NON_NEGATIVE)
+    permeability_cap: float = _param(
+        0.0, "J_k", "-",
+        "cap of the permeability's growth in opened cells: k is taken at the smoothed "
+        "min(J, J_k), J/(1 + (J/J_k)^4)^(1/4), so that a crack opened to J ≫ J_k keeps "
+        "k ≈ k(J_k) instead of growing like J^2.2; it lowers k by 1.2/J_k^4 at J = 1 "
+        "(J_k = 5: by 0.19 % at J = 1, 2.3 % at J = 2); 0 = off, else ≥ 2",
+        "not in the paper: softening control of full damage (docs/parameters.md)",
+        "softening_control", NON_NEGATIVE)
 
     # ---- validation ------------------------------------------------------------------
     def __post_init__(self) -> None:

@@ -133,6 +133,12 @@ def check_consistency(p, tolerance: float) -> None:
             f"{p.f_res!r}: a point is broken only with f_res > 0 (docs/parameters.md, "
             f"\"Loading past the peak force\"); set f_res > 0 or crack_storage = 0",
             "crack_storage", p.crack_storage)
+    if 0.0 < p.permeability_cap < 2.0:
+        raise ParameterError(
+            f"permeability_cap = {p.permeability_cap!r} would cap the permeability of intact "
+            f"material (J near 1; docs/parameters.md, \"Loading past the peak force\"); "
+            f"use 0 (off) or a value >= 2 (5 caps it in opened cells only)",
+            "permeability_cap", p.permeability_cap)
     # beta_0 = L^-1(Lambda_0/sqrt(n)) with Lambda_0 = lambda_sw0 at the undeformed state
     # (lambda_fm = 1) exists only below the locking stretch sqrt(n).
     if p.lambda_sw0 >= math.sqrt(p.n_monomer):

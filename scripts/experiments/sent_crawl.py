@@ -25,7 +25,8 @@ along the Newton direction with its linearization per field: is the Jacobian con
 candidates: STEP_LIMIT=a (shorten each node's Newton update to a h of its smallest adjacent
 cell), YBAR_LIMIT=b (clip the Ybar updates to +-b), P_LIMIT=c (clip the pressure updates to +-c
 MPa), PERM_CAP=J_c (the permeability k(J) taken at the smoothed min(J, J_c), J / (1 +
-(J/J_c)^4)^(1/4): an opened cell's k stops growing like J^2.2), LAGGED_LENGTH=1 (the nonlocal
+(J/J_c)^4)^(1/4): an opened cell's k stops growing like J^2.2; now the package's parameter
+permeability_cap, so PARAMS=permeability_cap=J_c gives the same), LAGGED_LENGTH=1 (the nonlocal
 length l^2 = c_d0/beta_d t(d~) at the committed damage d_n, not d(Ybar)), LAGGED_HANDOVER=1
 (the nonlocal source's breaking weight at the committed damage), ERODE_WEIGHT=w (hold the
 displacement dofs whose cells all have breaking weight >= w at every point); NAN_CAPTURE=n
@@ -122,15 +123,6 @@ def step_limiter(pb, alpha, ybar_limit, p_limit=0.0):
             a[pdofs] = np.clip(a[pdofs], -p_limit, p_limit)
         return True
     pb.solver.snes.setLineSearchPreCheck(precheck)
-
-
-def permeability_cap(J_c):
-    """ClotModel.permeability_of at J / (1 + (J/J_c)^4)^(1/4) (~ min(J, J_c), smooth)."""
-    from clot_fenicsx.constitutive import clot
-
-    def patched(self, J):
-        return self.permeability(J / (1.0 + (J / J_c) ** 4) ** 0.25)
-    clot.ClotModel.permeability_of = patched
 
 
 def lagged_length():
@@ -317,8 +309,6 @@ def main():
     p_limit = float(env("P_LIMIT", "0"))
     if alpha > 0 or ybar_limit > 0 or p_limit > 0:
         after_build(lambda pb: step_limiter(pb, alpha, ybar_limit, p_limit))
-    if float(env("PERM_CAP", "0")) > 0:
-        permeability_cap(float(env("PERM_CAP")))
     if env("LAGGED_LENGTH"):
         lagged_length()
     if env("LAGGED_HANDOVER"):
