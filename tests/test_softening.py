@@ -336,19 +336,21 @@ def test_broken_points_store_their_fluid_at_any_time_step():
     recursion p_k = (S p_{k-1} - (J_k - J_{k-1}))/(S + dt c) from p_0 = 0, a storage that
     stays when dt is cut, unlike the drainage (which alone gives -tau_drain mu_r (J - J_n)/dt,
     the test above)."""
-    p = CONTROLLED.with_overrides({"crack_storage": 200.0})
+    p = CONTROLLED.with_overrides({"crack_storage": 2000.0})
     mu_r, _ = ClotModel(p).residual_moduli()
     pb, records = _drained_block(p.d_cri * (1.0 - 0.25 * p.f_res), top_moves=True, params=p)
     assert len(records) == 4
-    S, dt_c = 200.0 / mu_r, 0.5 / (p.tau_drain * mu_r)
+    S, dt_c = 2000.0 / mu_r, 0.5 / (p.tau_drain * mu_r)
     expected = 0.0
     for k in range(1, 5):
         J, J_n = (1.0 + 0.005 * k) ** 2, (1.0 + 0.005 * (k - 1)) ** 2
         expected = (S * expected - (J - J_n)) / (S + dt_c)
     pressure = SubField(pb.W.sub(1), pb.w).values()
     assert global_max(WORLD, np.abs(pressure - expected)) < 1e-8 * abs(expected)
+    # the storage holds the pressure 41 % below the drained-only value after four steps (it
+    # tends to it as the steps go on: with s = 200 the gap is 0.85 %)
     drained_only = -p.tau_drain * mu_r * ((1.02) ** 2 - (1.015) ** 2) / 0.5
-    assert abs(expected - drained_only) > 0.1 * abs(drained_only)
+    assert abs(expected - drained_only) > 0.3 * abs(drained_only)
 
 
 def test_crack_storage_without_broken_points_is_refused():
