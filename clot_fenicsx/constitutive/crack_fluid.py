@@ -11,7 +11,9 @@ there, each per unit reference volume, mu_r the residual solid's shear modulus:
 * storage (``crack_storage`` > 0): S (p - p_n) with S = s_crack w_d / mu_r (1/MPa), the
   crack's fluid held with a compliance. Unlike the drainage, scaled by dt and fading as a
   stalled step is cut, it bounds the pressure update of opened cells at any dt; their
-  pressure is otherwise a near-null mode of the tangent (docs/fracture.md).
+  pressure is otherwise a near-null mode of the tangent. Tried on the single-edge specimen,
+  it did not cure the stalls behind the crack tip (docs/fracture.md, "A storage of the crack
+  fluid does not cure the plateaus").
 
 A uniform broken block expanded from J_n to J over dt holds
 p = (S p_n - (J - J_n)) / (S + dt c) (no flux: p uniform; tests/test_softening.py).
