@@ -137,7 +137,8 @@ def check_consistency(p, tolerance: float) -> None:
         raise ParameterError(
             f"permeability_cap = {p.permeability_cap!r} would cap the permeability of intact "
             f"material (J near 1; docs/parameters.md, \"Loading past the peak force\"); "
-            f"use 0 (off) or a value >= 2 (5 caps it in opened cells only)",
+            f"use 0 (off) or a value >= 2 (5 lowers k at J = 1 by 0.19 % and caps it in opened "
+            f"cells)",
             "permeability_cap", p.permeability_cap)
     # beta_0 = L^-1(Lambda_0/sqrt(n)) with Lambda_0 = lambda_sw0 at the undeformed state
     # (lambda_fm = 1) exists only below the locking stretch sqrt(n).
