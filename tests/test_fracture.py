@@ -21,13 +21,14 @@ WORLD = MPI.COMM_WORLD
 
 
 #: load-point displacement (mm) at which the quick plate separates with the damage-increment
-#: limit 0.1, the nonlocal source capped at twice the breaking excess and broken points
-#: draining into the crack (tau_drain): measured 1.8680 on 1 and on 2 ranks (without the
-#: drainage 1.8854; the cap at 1.25 times the excess gave 1.9279; MUMPS on 2 ranks is not
-#: bit-reproducible from run to run, and the post-peak path follows round-off within a few
-#: load increments of ~0.005 mm there; without the limit one 2-rank run stalled at 61 % of
-#: the peak)
-U_SEPARATION = 1.868
+#: limit 0.1, the nonlocal source capped at twice the breaking excess, broken points
+#: draining into the crack (tau_drain) and the convex residual solid (residual_convex):
+#: measured 1.8817 on 1 and on 2 ranks, 61 steps (with the ln^2 J residual solid 1.8680, 69
+#: steps; without the drainage 1.8854; the cap at 1.25 times the excess gave 1.9279; MUMPS on
+#: 2 ranks is not bit-reproducible from run to run, and the post-peak path follows round-off
+#: within a few load increments of ~0.005 mm there; without the limit one 2-rank run stalled
+#: at 61 % of the peak)
+U_SEPARATION = 1.882
 
 
 @pytest.mark.ci_lane("chroot")

@@ -107,12 +107,17 @@ def test_broken_point(point):
     assert np.isfinite(W) and np.all(np.isfinite(P)) and Y == 0.0
     mu_0 = p.n_fib * p.n_0S * p.mu_fib + (1 - p.n_fib) * p.mu_m
     # the residual solid is neo-Hookean with (mu_r, lambda_r) = r f_res (mu_0, lambda_0), r the
-    # residual_ratio: its closed-form stress P_11 = mu_r (F_11 - 1/F_11) + lambda_r ln J / F_11
-    # (J = 3 > 1: no barrier)
+    # residual_ratio; the softening control's is the convex one (residual_convex, U_r =
+    # lambda_r (J - 1 - ln J)): closed-form stress P_11 = mu_r (F_11 - 1/F_11) +
+    # lambda_r (J - 1) / F_11; with U_r = lambda_r ln^2 J / 2 the last term is
+    # lambda_r ln J / F_11 (J = 3 > 1: no barrier)
     mu_r = p.residual_ratio * p.f_res * mu_0
     lam_r = p.residual_ratio * p.f_res * (p.n_fib * p.lambda_fib + (1 - p.n_fib) * p.lambda_m)
-    assert P[0, 0] == pytest.approx(mu_r * (30.0 - 1.0 / 30.0) + lam_r * np.log(3.0) / 30.0,
-                                    rel=1e-9)
+    assert p.residual_convex is True
+    assert P[0, 0] == pytest.approx(mu_r * (30.0 - 1.0 / 30.0) + lam_r * 2.0 / 30.0, rel=1e-9)
+    P_ln = _Point(p.replace(residual_convex=False))(F, d_broken)[2]
+    assert P_ln[0, 0] == pytest.approx(mu_r * (30.0 - 1.0 / 30.0) + lam_r * np.log(3.0) / 30.0,
+                                       rel=1e-9)
     assert ClotModel(p).residual_moduli() == pytest.approx((mu_r, lam_r), rel=1e-12)
     # residual_ratio scales both moduli (the single-edge study uses 0.1)
     soft = ClotModel(p.replace(residual_ratio=0.1)).residual_moduli()
@@ -253,15 +258,17 @@ def test_convex_residual_solid_stays_elliptic_in_an_opened_crack(point):
     ellipticity (acoustic eigenvalue about -9.7 mu_r: a mechanism), with residual_convex,
     U_r = lambda_r (J - 1 - ln J), it keeps mu_r; the convex form has the closed-form stress
     P_11 = mu_r (F_11 - 1/F_11) + lambda_r (J - 1)/F_11 and the same moduli at F = I."""
-    p = CONTROLLED
+    p = CONTROLLED.replace(residual_convex=False)
     d_broken = p.d_cri * (1.0 - 0.25 * p.f_res)
     mu_r, lam_r = ClotModel(p).residual_moduli()
     F = np.diag([172.0, 1.0, 1.0])
-    assert _min_acoustic(point, F, d_broken) < -5.0 * mu_r
-    convex = _Point(p.replace(residual_convex=True))
+    ln_squared = _Point(p)
+    assert _min_acoustic(ln_squared, F, d_broken) < -5.0 * mu_r
+    convex = point  # the softening control's residual solid is the convex one
+    assert CONTROLLED.residual_convex is True
     assert _min_acoustic(convex, F, d_broken) == pytest.approx(mu_r, rel=1e-3)
     assert _min_acoustic(convex, np.eye(3), d_broken) == pytest.approx(
-        _min_acoustic(point, np.eye(3), d_broken), rel=1e-6)
+        _min_acoustic(ln_squared, np.eye(3), d_broken), rel=1e-6)
     F = np.diag([30.0, 0.1, 1.0])
     P = convex(F, d_broken)[2]
     assert P[0, 0] == pytest.approx(mu_r * (30.0 - 1.0 / 30.0) + lam_r * 2.0 / 30.0, rel=1e-9)

@@ -14,7 +14,7 @@ __all__ = ["DEFAULT_PRESET", "SOFTENING_CONTROL", "PRESETS", "PRESET_KEY",
 #: the peak force (docs/parameters.md, "Loading past the peak force"):
 #: ``preset("middle").with_overrides(SOFTENING_CONTROL)``.
 SOFTENING_CONTROL = {"tau_d": 0.1, "degrade_compaction": False, "f_res": 3e-3,
-                     "tau_drain": 1e-3}
+                     "tau_drain": 1e-3, "residual_convex": True}
 
 #: Name of the preset that equals ``ClotParameters()``.
 DEFAULT_PRESET = "middle"

@@ -29,7 +29,13 @@ MPa), PERM_CAP=J_c (the permeability k(J) taken at the smoothed min(J, J_c), J /
 permeability_cap, so PARAMS=permeability_cap=J_c gives the same), LAGGED_LENGTH=1 (the nonlocal
 length l^2 = c_d0/beta_d t(d~) at the committed damage d_n, not d(Ybar)), LAGGED_HANDOVER=1
 (the nonlocal source's breaking weight at the committed damage), ERODE_WEIGHT=w (hold the
-displacement dofs whose cells all have breaking weight >= w at every point); NAN_CAPTURE=n
+displacement dofs whose cells all have breaking weight >= w at every point), HOLD_P=w (p = 0
+at the pressure dofs of every cell whose points all have breaking weight >= w: a drained
+crack), CELL_CONVEX=J_s (the cells' volumetric term continued beyond its inflection, or
+J_s if > 0, by its tangent line: convex, so opened cells stay elliptic), STALL_ACCEPT="a,b,c"
+(accept a stagnated Newton solve whose u residual is <= a times the reference force, p rows'
+volume defect <= b of each node's volume, Ybar rows' defect <= c max |Ybar|),
+HOLD_YBAR=w (Ybar held at the dofs whose cells all have weight >= w); NAN_CAPTURE=n
 (print the points whose driving force is NaN at the first n NaN residuals after t = 54.03 s).
 Stop it by signalling the ranks, not mpirun: pkill -TERM -f "^.venv/bin/python scripts/exp".
 """
@@ -197,6 +203,131 @@ def erosion(weight):
     simulation.Simulation.accept = patched
 
 
+def crack_hold(p_weight, ybar_weight):
+    """After each accepted step: p = 0 at every pressure dof of a cell whose points all have
+    breaking weight >= p_weight (the opened crack is drained to the notch's ambient
+    pressure); Ybar held at its value at the dofs whose cells all have breaking weight >=
+    ybar_weight (a broken point's damage is at d_cri: its Ybar drives nothing)."""
+    held = {"g": None, "dofs": np.zeros(0, np.int32), "bc": None}
+    accept = simulation.Simulation.accept
+
+    def patched(self, *args, **kwargs):
+        rec = accept(self, *args, **kwargs)
+        pb, lay = self.problem, self.problem.state.layout
+        W, nq, nco = pb.W, lay.points_per_cell, lay.num_owned_cells
+        d = pb.state.get("d", committed=True)[: nco * nq].reshape(nco, nq)
+        im = W.mesh.topology.index_map(W.mesh.topology.dim)
+        wmin = np.zeros(im.size_local + im.num_ghosts)
+        wmin[np.asarray(lay.cells)[:nco]] = pb.model.damage.breaking_weight(d, 1.0).min(axis=1)
+        n = len(pb.w.x.array)
+        n_owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
+        picked = []
+        if p_weight > 0:
+            dofs = compat.cell_dofs(W.sub(1))[: wmin.size]
+            picked.append(("p", np.unique(dofs[wmin >= p_weight].ravel())))
+        if ybar_weight > 0:
+            dofs = compat.cell_dofs(W.sub(2))[: wmin.size]
+            intact, inside = np.zeros(n, np.int64), np.zeros(n, bool)
+            np.add.at(intact, dofs[wmin < ybar_weight].ravel(), 1)
+            inside[dofs[wmin >= ybar_weight].ravel()] = True
+            picked.append(("Y", np.flatnonzero(inside & (intact == 0))))
+        if held["g"] is None:
+            held["g"] = fem.Function(W)
+        total_new = 0
+        for field, dofs in picked:
+            new = np.setdiff1d(dofs[dofs < n_owned], held["dofs"]).astype(np.int32)
+            held["g"].x.array[new] = 0.0 if field == "p" else pb.w.x.array[new]
+            held["dofs"] = np.union1d(held["dofs"], new).astype(np.int32)
+            total_new += len(new)
+        if COMM.allreduce(total_new):
+            if held["bc"] is not None:
+                pb.solver.bcs.remove(held["bc"])
+            held["bc"] = fem.dirichletbc(held["g"], held["dofs"])
+            pb.solver.bcs.append(held["bc"])
+            total = COMM.allreduce(len(held["dofs"]))
+            if COMM.rank == 0:
+                print(f"crack hold: step {args[0]}, {total} dofs held", flush=True)
+        return rec
+    simulation.Simulation.accept = patched
+
+
+def stall_accept(spec):
+    """Accept a Newton solve that stagnates once every field's residual is within its own
+    scale: u rows (forces) ||R_u|| <= a * reference force; p rows (volume balance per step)
+    max_i |R_i| / m_i <= b (a volume defect relative to the node's volume m_i = int q_i);
+    Ybar rows max_i |R_i| / m_i <= c * max |Ybar|. ``spec`` = "a,b,c"."""
+    from petsc4py import PETSc
+
+    a, b, c = (float(v) for v in spec.split(","))
+    solve = solver_module.NonlinearSolver.solve
+    cache = {}
+
+    def patched(self, *args, **kwargs):
+        try:
+            return solve(self, *args, **kwargs)
+        except solver_module.SolverError:
+            norms = self._norms
+            if not (norms and np.all(np.isfinite(norms))):
+                raise
+            W = self.w.function_space
+            if "maps" not in cache:
+                v, q, z = ufl.TestFunctions(W)
+                mass = compat.form((v[0] + v[1] + q + z) * ufl.dx(W.mesh))
+                import dolfinx.fem.petsc as fem_petsc
+                m = fem_petsc.assemble_vector(mass)
+                m.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+                n = m.getLocalSize()
+                maps = []
+                for i in range(3):
+                    mi = np.asarray(W.sub(i).collapse()[1])
+                    maps.append(mi[mi < n])
+                cache.update(maps=maps, m=m.array.copy(), count=0)
+            r = self.current_residual()
+            maps, m = cache["maps"], cache["m"]
+            ru = np.sqrt(COMM.allreduce(float(np.sum(r[maps[0]] ** 2))))
+            rp = COMM.allreduce(float(np.max(np.abs(r[maps[1]]) / m[maps[1]], initial=0)),
+                                op=MPI.MAX)
+            ry = COMM.allreduce(float(np.max(np.abs(r[maps[2]]) / m[maps[2]], initial=0)),
+                                op=MPI.MAX)
+            ybar = COMM.allreduce(float(np.max(np.abs(self.w.x.array[maps[2]]), initial=0)),
+                                  op=MPI.MAX)
+            ok = ru <= a * self.reference and rp <= b and ry <= c * ybar
+            if COMM.rank == 0:
+                print(f"stalled solve: |R_u| = {ru:.2e} (<= {a * self.reference:.2e}), "
+                      f"p defect {rp:.2e} (<= {b:.0e}), Ybar defect {ry:.2e} "
+                      f"(<= {c * ybar:.2e}): {'accepted' if ok else 'rejected'}", flush=True)
+            if not ok:
+                raise
+            cache["count"] += 1
+            return solver_module.SolveResult(len(norms) - 1, 2, list(norms), 0)
+    solver_module.NonlinearSolver.solve = patched
+
+
+def cell_convex(J_s):
+    """The blood cells' volumetric term continued beyond its inflection J_i (J ~ 2.4, where
+    ln^2 J / 2 + xi stops being convex) as its tangent line: convex (a constant pressure
+    beyond J_i instead of one that falls to 0), so opened cells stay elliptic. ``J_s`` > 0
+    replaces J_i."""
+    from clot_fenicsx.constitutive import cells, compaction
+
+    original, N = compaction.cell_volumetric, compaction.NUMPY
+
+    def second(J, J_cp):
+        return (1 - np.log(J)) / J ** 2 + compaction.compaction_xi_derivatives(J, J_cp, N)[1]
+
+    def continued(J, J_cp, lambda_l, m=N):
+        lo, hi = 1.0, np.e
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if second(mid, J_cp) > 0 else (lo, mid)
+        Js = J_s if J_s > 0 else lo
+        lam = compaction.compaction_lame(lambda_l, J_cp)
+        u0 = 0.5 * np.log(Js) ** 2 + compaction.compaction_xi(Js, J_cp, N)
+        u1 = np.log(Js) / Js + compaction.compaction_xi_derivatives(Js, J_cp, N)[0]
+        return m.where_lt(J, Js, original(J, J_cp, lambda_l, m), lam * (u0 + u1 * (J - Js)))
+    cells.cell_volumetric = continued
+
+
 def nan_capture(count, problem_box):
     residual = solver_module.NonlinearSolver._residual
     seen = {"n": 0, "values": None}
@@ -315,6 +446,12 @@ def main():
         lagged_handover()
     if float(env("ERODE_WEIGHT", "0")) > 0:
         erosion(float(env("ERODE_WEIGHT")))
+    if env("CELL_CONVEX"):
+        cell_convex(float(env("CELL_CONVEX")))
+    if env("STALL_ACCEPT"):
+        stall_accept(env("STALL_ACCEPT"))
+    if float(env("HOLD_P", "0")) > 0 or float(env("HOLD_YBAR", "0")) > 0:
+        crack_hold(float(env("HOLD_P", "0")), float(env("HOLD_YBAR", "0")))
     if int(env("NAN_CAPTURE", "0")):
         box = {}
         after_build(lambda pb: box.update(pb=pb))
