@@ -164,79 +164,44 @@ def lagged_handover():
     clot.ClotModel.nonlocal_source = patched
 
 
-def erosion(weight):
-    """After each accepted step hold the displacement dofs among broken cells."""
+def _weakest_weight(pb):
+    """Per local cell (ghosts included, 0 there) the smallest breaking weight of its points."""
+    lay, W = pb.state.layout, pb.W
+    nq, nco = lay.points_per_cell, lay.num_owned_cells
+    d = pb.state.get("d", committed=True)[: nco * nq].reshape(nco, nq)
+    im = W.mesh.topology.index_map(W.mesh.topology.dim)
+    wmin = np.zeros(im.size_local + im.num_ghosts)
+    wmin[np.asarray(lay.cells)[:nco]] = pb.model.damage.breaking_weight(d, 1.0).min(axis=1)
+    return wmin
+
+
+def _dofs_among(subs, wmin, weight, n):
+    """The dofs of the sub-spaces ``subs`` whose cells all have wmin >= weight."""
+    intact, inside = np.zeros(n, np.int64), np.zeros(n, bool)
+    for sub in subs:
+        dofs = compat.cell_dofs(sub)[: wmin.size]
+        np.add.at(intact, dofs[wmin < weight].ravel(), 1)
+        inside[dofs[wmin >= weight].ravel()] = True
+    return np.flatnonzero(inside & (intact == 0))
+
+
+def _holder(label, pick):
+    """After each accepted step hold the dofs ``pick(pb, wmin, n)`` returns, as (dofs,
+    values or None for their current values) pairs, by one Dirichlet condition."""
     held = {"g": None, "dofs": np.zeros(0, np.int32), "bc": None}
     accept = simulation.Simulation.accept
 
     def patched(self, *args, **kwargs):
         rec = accept(self, *args, **kwargs)
-        pb, lay = self.problem, self.problem.state.layout
-        W, nq, nco = pb.W, lay.points_per_cell, lay.num_owned_cells
-        d = pb.state.get("d", committed=True)[: nco * nq].reshape(nco, nq)
-        im = W.mesh.topology.index_map(W.mesh.topology.dim)
-        broken = np.zeros(im.size_local + im.num_ghosts, dtype=bool)
-        broken[np.asarray(lay.cells)[:nco]] = (
-            pb.model.damage.breaking_weight(d, 1.0).min(axis=1) >= weight)
-        n = len(pb.w.x.array)
+        pb = self.problem
+        W, n = pb.W, len(pb.w.x.array)
         n_owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
-        intact, inside = np.zeros(n, np.int64), np.zeros(n, bool)
-        for sub in (W.sub(0).sub(0), W.sub(0).sub(1)):
-            dofs = compat.cell_dofs(sub)[: broken.size]
-            np.add.at(intact, dofs[~broken].ravel(), 1)
-            inside[dofs[broken].ravel()] = True
-        new = np.flatnonzero(inside & (intact == 0))
-        new = np.setdiff1d(new[new < n_owned], held["dofs"]).astype(np.int32)
-        if COMM.allreduce(len(new)):
-            if held["g"] is None:
-                held["g"] = fem.Function(W)
-            held["g"].x.array[new] = pb.w.x.array[new]
-            held["dofs"] = np.union1d(held["dofs"], new).astype(np.int32)
-            if held["bc"] is not None:
-                pb.solver.bcs.remove(held["bc"])
-            held["bc"] = fem.dirichletbc(held["g"], held["dofs"])
-            pb.solver.bcs.append(held["bc"])
-            total = COMM.allreduce(len(held["dofs"]))
-            if COMM.rank == 0:
-                print(f"erosion: step {args[0]}, {total} dofs held", flush=True)
-        return rec
-    simulation.Simulation.accept = patched
-
-
-def crack_hold(p_weight, ybar_weight):
-    """After each accepted step: p = 0 at every pressure dof of a cell whose points all have
-    breaking weight >= p_weight (the opened crack is drained to the notch's ambient
-    pressure); Ybar held at its value at the dofs whose cells all have breaking weight >=
-    ybar_weight (a broken point's damage is at d_cri: its Ybar drives nothing)."""
-    held = {"g": None, "dofs": np.zeros(0, np.int32), "bc": None}
-    accept = simulation.Simulation.accept
-
-    def patched(self, *args, **kwargs):
-        rec = accept(self, *args, **kwargs)
-        pb, lay = self.problem, self.problem.state.layout
-        W, nq, nco = pb.W, lay.points_per_cell, lay.num_owned_cells
-        d = pb.state.get("d", committed=True)[: nco * nq].reshape(nco, nq)
-        im = W.mesh.topology.index_map(W.mesh.topology.dim)
-        wmin = np.zeros(im.size_local + im.num_ghosts)
-        wmin[np.asarray(lay.cells)[:nco]] = pb.model.damage.breaking_weight(d, 1.0).min(axis=1)
-        n = len(pb.w.x.array)
-        n_owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
-        picked = []
-        if p_weight > 0:
-            dofs = compat.cell_dofs(W.sub(1))[: wmin.size]
-            picked.append(("p", np.unique(dofs[wmin >= p_weight].ravel())))
-        if ybar_weight > 0:
-            dofs = compat.cell_dofs(W.sub(2))[: wmin.size]
-            intact, inside = np.zeros(n, np.int64), np.zeros(n, bool)
-            np.add.at(intact, dofs[wmin < ybar_weight].ravel(), 1)
-            inside[dofs[wmin >= ybar_weight].ravel()] = True
-            picked.append(("Y", np.flatnonzero(inside & (intact == 0))))
         if held["g"] is None:
             held["g"] = fem.Function(W)
         total_new = 0
-        for field, dofs in picked:
+        for dofs, value in pick(pb, _weakest_weight(pb), n):
             new = np.setdiff1d(dofs[dofs < n_owned], held["dofs"]).astype(np.int32)
-            held["g"].x.array[new] = 0.0 if field == "p" else pb.w.x.array[new]
+            held["g"].x.array[new] = pb.w.x.array[new] if value is None else value
             held["dofs"] = np.union1d(held["dofs"], new).astype(np.int32)
             total_new += len(new)
         if COMM.allreduce(total_new):
@@ -246,9 +211,32 @@ def crack_hold(p_weight, ybar_weight):
             pb.solver.bcs.append(held["bc"])
             total = COMM.allreduce(len(held["dofs"]))
             if COMM.rank == 0:
-                print(f"crack hold: step {args[0]}, {total} dofs held", flush=True)
+                print(f"{label}: step {args[0]}, {total} dofs held", flush=True)
         return rec
     simulation.Simulation.accept = patched
+
+
+def erosion(weight):
+    """After each accepted step hold the displacement dofs among broken cells."""
+    def pick(pb, wmin, n):
+        return [(_dofs_among((pb.W.sub(0).sub(0), pb.W.sub(0).sub(1)), wmin, weight, n), None)]
+    _holder("erosion", pick)
+
+
+def crack_hold(p_weight, ybar_weight):
+    """After each accepted step: p = 0 at every pressure dof of a cell whose points all have
+    breaking weight >= p_weight (the opened crack is drained to the notch's ambient
+    pressure); Ybar held at its value at the dofs whose cells all have breaking weight >=
+    ybar_weight (a broken point's damage is at d_cri: its Ybar drives nothing)."""
+    def pick(pb, wmin, n):
+        out = []
+        if p_weight > 0:
+            dofs = compat.cell_dofs(pb.W.sub(1))[: wmin.size]
+            out.append((np.unique(dofs[wmin >= p_weight].ravel()), 0.0))
+        if ybar_weight > 0:
+            out.append((_dofs_among((pb.W.sub(2),), wmin, ybar_weight, n), None))
+        return out
+    _holder("crack hold", pick)
 
 
 def stall_accept(spec):
