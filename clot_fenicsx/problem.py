@@ -30,7 +30,7 @@ class CoupledProblem:
                  reaction: tuple | None = None, petsc_options=None, prefix="clot_",
                  linear_solver="mumps", stagger_tol=1e-7, max_stagger=25,
                  damage_coupling="implicit", extra_terms=(), stagger_forcing=0.1,
-                 reference_tol=1e-8):
+                 reference_tol=1e-8, stale_iterations=2):
         self.mesh = mesh
         self.facet_tags = facet_tags
         self._extra_reactions = {}
@@ -40,6 +40,12 @@ class CoupledProblem:
         self.stagger_tol = stagger_tol
         self.max_stagger = max_stagger
         self.stagger_forcing = stagger_forcing  # None: every pass to the SNES tolerances
+        # staggered passes after the first of an attempt begin with up to this many
+        # iterations on the factors of the last Jacobian (NonlinearSolver.solve(stale=))
+        if not (isinstance(stale_iterations, int) and 0 <= stale_iterations <= 10):
+            raise ValueError(f"stale_iterations = {stale_iterations!r} must be an integer in "
+                             "[0, 10] (0: a fresh Jacobian for every Newton iteration)")
+        self.stale_iterations = stale_iterations
         # convergence test scaled by the force the specimen carries: a solve also converges
         # once ||R|| <= reference_tol * (largest reaction force so far, per unit thickness)
         if not 0 <= reference_tol <= 1e-3:

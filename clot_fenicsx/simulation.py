@@ -5,7 +5,8 @@
     for each step: set t, dt and the loads (fem.Constant values)
         repeat (staggered passes):
             SNES solve of (u, p, Ybar) with Cv^{-1}, lambda_fm held fixed (inexact: the
-                residual reduced by ``stagger_forcing``; the last pass to the SNES tolerances)
+                residual reduced by ``stagger_forcing``; the last pass to the SNES tolerances;
+                passes after the first start on the last LU factors: ``stale_iterations``)
             local return map at every quadrature point
         until the internal variables change less than ``stagger_tol``
         accept: commit the internal state, write the history row (and fields every N steps)
@@ -184,6 +185,7 @@ class Simulation:
         self._predict(dt)
         total_its = 0
         passes = 0
+        jac0 = pb.solver.timings.jacobian_calls
         # inexact passes (stagger_forcing): each pass reduces the residual by the factor
         # stagger_forcing only, down to the step's own tolerance (the SNES tolerances
         # relative to the first pass's initial residual), which the last pass must meet
@@ -192,10 +194,13 @@ class Simulation:
         for passes in range(1, pb.max_stagger + 1):
             if self.interrupt is not None and self.interrupt():
                 raise StepInterrupted(f"step interrupted in pass {passes}")
+            # passes after the first may start on the last factors, if they are this
+            # attempt's (so that a restart from a checkpoint takes the same path)
+            stale = pb.stale_iterations if pb.solver.timings.jacobian_calls > jac0 else 0
             if forcing is None:
-                res = pb.solver.solve()
+                res = pb.solver.solve(stale=stale)
             else:
-                res = pb.solver.solve(rtol=forcing, atol=tight)
+                res = pb.solver.solve(rtol=forcing, atol=tight, stale=stale)
                 if tight is None:
                     rtol, atol = pb.solver.tolerances
                     tight = max(atol, rtol * res.residual_norms[0])
@@ -212,7 +217,9 @@ class Simulation:
             self.timings["return_map"] += time.perf_counter() - t0
             if stats.change < pb.stagger_tol:
                 if forcing is not None and res.residual_norms[-1] > tight:
-                    final = pb.solver.solve(rtol=0.0, atol=tight).iterations
+                    stale = (pb.stale_iterations
+                             if pb.solver.timings.jacobian_calls > jac0 else 0)
+                    final = pb.solver.solve(rtol=0.0, atol=tight, stale=stale).iterations
                     total_its += final
                     self._solves.append(final)
                 break

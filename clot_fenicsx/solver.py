@@ -114,6 +114,9 @@ REUSING = ("mumps_reuse",)
 #: MUMPS factorization costs about as much as 10-15 GMRES iterations on its factors
 #: (docs/performance.md)
 REFRESH_ITERATIONS = 10
+#: an iteration on the factors of an earlier Jacobian (``NonlinearSolver.solve(stale=)``)
+#: is kept only if it reduces the residual norm at least by this factor
+STALE_CONTRACTION = 0.5
 
 _REASONS = {v: k for k, v in vars(PETSc.SNES.ConvergedReason).items() if isinstance(v, int)}
 
@@ -146,6 +149,8 @@ class SolveResult:
     reason: int
     residual_norms: list = field(default_factory=list)
     linear_iterations: int = 0  # Krylov iterations of all Newton iterations of the solve
+    #: iterations on the factors of an earlier Jacobian (``solve(stale=)``), in ``iterations``
+    stale_iterations: int = 0
 
     @property
     def reason_name(self) -> str:
@@ -177,6 +182,8 @@ class NonlinearSolver:
         self._fresh = False  # the last Jacobian's linear solve ran on fresh factors
         self._p_assembled = False  # P holds A's nonzero pattern (after its first renewal)
         self.x = self.b.duplicate()
+        self._dx = self.b.duplicate()
+        self._factored = False  # the KSP holds factors of an assembled Jacobian
         self.timings = SolveTimings()
         self._norms = []
         #: force scale of the convergence test (``set_reference``); 0: only atol/rtol
@@ -267,6 +274,7 @@ class NonlinearSolver:
         A.zeroEntries()
         fem_petsc.assemble_matrix(A, self.a, bcs=self.bcs)
         A.assemble()
+        self._factored = True  # the KSP set-up of this iteration factorizes it
         if not self.reuse:
             self.timings.factorizations += 1
         else:
@@ -292,25 +300,36 @@ class NonlinearSolver:
         self._norms.append(float(norm))
 
     # ------------------------------------------------------------------ solve
-    def solve(self, rtol: float | None = None, atol: float | None = None) -> SolveResult:
+    def solve(self, rtol: float | None = None, atol: float | None = None,
+              stale: int = 0) -> SolveResult:
         """Newton solve from the current ``w``; raises SolverError unless converged.
 
         ``rtol``/``atol`` replace the SNES tolerances for this solve only (e.g. inexact
         intermediate passes of a staggered scheme). With a reusing configuration a linear
         solve that fails on old factors renews them, and Newton goes on from its last
-        iterate towards the same (now absolute) tolerance."""
+        iterate towards the same (now absolute) tolerance. ``stale`` > 0: first up to that
+        many iterations with the factors of the last Jacobian (no assembly, no
+        factorization; each must reduce the residual by STALE_CONTRACTION), then Newton with
+        fresh Jacobians if the tolerance is not met yet (``SolveResult.stale_iterations``)."""
         self._norms = []
         compat.petsc_vector(self.w).copy(self.x)
         saved = self.snes.getTolerances()
         floor = self.reference_tol * self.reference
         rtol_eff = saved[0] if rtol is None else rtol
         atol_eff = max(saved[1] if atol is None else atol, floor)
-        self.snes.setTolerances(rtol=rtol_eff, atol=atol_eff)
         t0 = time.perf_counter()
         res_before, jac_before = self.timings.residual, self.timings.jacobian
         its = linear_its = 0
+        stale_its, done = 0, False
+        if stale > 0 and self._factored and not self.reuse:
+            stale_its, done, linear_its = self._stale_iterations(rtol_eff, atol_eff, stale)
+            if not done:  # go on with fresh Jacobians towards the same absolute tolerance
+                atol_eff, rtol_eff = max(atol_eff, rtol_eff * self._norms[0]), 0.0
+                self._norms.pop()  # the SNES monitor reports the current norm again
+        self.snes.setTolerances(rtol=rtol_eff, atol=atol_eff)
+        reason = PETSc.SNES.ConvergedReason.CONVERGED_FNORM_ABS if done else 0
         try:
-            while True:
+            while not done:
                 self.snes.solve(None, self.x)
                 its += self.snes.getIterationNumber()
                 linear_its += self.snes.getLinearSolveIterations()
@@ -332,7 +351,8 @@ class NonlinearSolver:
             elapsed - (self.timings.residual - res_before) - (self.timings.jacobian - jac_before),
         )
         self._sync(self.x)
-        result = SolveResult(its, reason, list(self._norms), linear_its)
+        result = SolveResult(its + stale_its, reason, list(self._norms), linear_its,
+                             stale_its)
         if reason <= 0 or not np.all(np.isfinite(self._norms[-1:])):
             raise SolverError(
                 f"SNES did not converge: reason {result.reason_name} ({reason}) after {its} "
@@ -340,6 +360,38 @@ class NonlinearSolver:
                 reason,
             )
         return result
+
+    def _stale_iterations(self, rtol, atol, max_its) -> tuple[int, bool, int]:
+        """Newton-like iterations x <- x - J_old^-1 R(x) on the KSP's current factors (no
+        line search). Each must reduce ||R|| by STALE_CONTRACTION, else it is undone and
+        the iterations stop. Returns (iterations kept, converged to max(atol, rtol
+        ||R_0||), Krylov iterations); ``self.x`` holds the last kept iterate, ``self._norms``
+        its norms."""
+        ksp, x, b, dx = self.snes.getKSP(), self.x, self.b, self._dx
+        self._residual(None, x, b)
+        norm = b.norm()
+        self._norms.append(float(norm))
+        target = max(atol, rtol * norm)
+        kept = linear = 0
+        while norm > target and kept < max_its:
+            try:
+                ksp.solve(b, dx)
+            except PETSc.Error:  # e.g. a factorization that failed: fresh Newton decides
+                break
+            linear += ksp.getIterationNumber()
+            if ksp.getConvergedReason() < 0:
+                break
+            x.axpy(-1.0, dx)
+            self._residual(None, x, b)
+            new = b.norm()
+            if not (np.isfinite(new) and new <= STALE_CONTRACTION * norm):
+                x.axpy(1.0, dx)  # undo: the fresh Newton iterations start from here
+                self._residual(None, x, b)
+                break
+            norm = new
+            self._norms.append(float(norm))
+            kept += 1
+        return kept, norm <= target, linear
 
     def current_residual(self) -> np.ndarray:
         """The residual the SNES sees (boundary conditions applied) at the current ``w``, as
@@ -371,6 +423,7 @@ class NonlinearSolver:
             self.P.destroy()
         self.b.destroy()
         self.x.destroy()
+        self._dx.destroy()
 
 
 def _release_options(names) -> None:

@@ -137,6 +137,29 @@ def test_inexact_passes_match_exact_passes():
     assert its_inexact < its_exact
 
 
+def test_passes_on_the_last_factors_match_fresh_passes():
+    """stale_iterations (staggered passes after the first starting on the LU factors of the
+    last Jacobian) gives the same steps as a fresh Jacobian for every Newton iteration, to
+    the solver tolerances, with fewer Jacobian assemblies (= factorizations)."""
+    from clot_fenicsx.constitutive import ClotModel
+    from clot_fenicsx.simulation import CoupledProblem, Simulation, TimeStepping
+
+    out = {}
+    for stale in (0, 2):
+        msh, tags, groups = bench.notched_strip(WORLD, 4)
+        pb = CoupledProblem(msh, tags, groups, ClotModel(_params()), bench.strip_conditions(),
+                            thickness=6.5, stale_iterations=stale, prefix=f"stale_{stale}_")
+        recs = Simulation(pb, TimeStepping(t_end=1.0, dt=0.25)).run()
+        out[stale] = (np.array([r.force for r in recs]), pb.solver.timings.jacobian_calls,
+                      [r.stagger_passes for r in recs])
+        pb.solver.destroy()
+    (f_fresh, jac_fresh, passes_fresh), (f_stale, jac_stale, passes_stale) = out[0], out[2]
+    assert np.allclose(f_stale, f_fresh, rtol=1e-6)
+    assert passes_stale == passes_fresh
+    print("Jacobians fresh", jac_fresh, "stale", jac_stale, "passes", passes_fresh)
+    assert jac_stale < 0.75 * jac_fresh
+
+
 @pytest.mark.ci_lane("host")
 def test_summary_targets_and_plot(mpi_tmp_path):
     """summarize/targets/summary_lines on a bench run with two tiny meshes."""

@@ -323,8 +323,10 @@ def check_two_pin_equilibrium(load, fixture, pb):
     (fx_l, fy_l), (fx_f, fy_f) = load.force_vector(pb), fixture.force_vector(pb)
     print(f"load pin ({fx_l:.3e}, {fy_l:.6g}), fixture pin ({fx_f:.3e}, {fy_f:.6g}) N/mm")
     assert fy_l > 0.0
-    assert fy_l + fy_f == pytest.approx(0.0, abs=1e-8 * fy_l)
-    assert abs(fx_l) < 1e-8 * fy_l and abs(fx_f) < 1e-8 * fy_l
+    # the solve stops at ||R|| <= 1e-8 x the reaction per unit thickness (reference_tol);
+    # the net force is a sum of residual entries, which may exceed that norm a few times
+    assert fy_l + fy_f == pytest.approx(0.0, abs=5e-8 * fy_l)
+    assert abs(fx_l) < 5e-8 * fy_l and abs(fx_f) < 5e-8 * fy_l
 
 
 def test_specimen_held_by_two_frictionless_pins(cracked_specimen):

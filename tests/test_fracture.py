@@ -22,13 +22,16 @@ WORLD = MPI.COMM_WORLD
 
 #: load-point displacement (mm) at which the quick plate separates with the damage-increment
 #: limit 0.1, the nonlocal source capped at twice the breaking excess, broken points
-#: draining into the crack (tau_drain) and the convex residual solid (residual_convex):
-#: measured 1.8817 on 1 and on 2 ranks, 61 steps (with the ln^2 J residual solid 1.8680, 69
+#: draining into the crack (tau_drain), the convex residual solid (residual_convex) and the
+#: staggered passes starting on the last factors (stale_iterations = 2): measured 1.8978 on 1
+#: and on 2 ranks, 61 steps (with a fresh Jacobian for every Newton iteration 1.8817, the same
+#: forces to 1e-9 until the last steps: on the demo's h_min 0.3 mm case until F = 7 % of the
+#: peak; with the ln^2 J residual solid 1.8680, 69
 #: steps; without the drainage 1.8854; the cap at 1.25 times the excess gave 1.9279; MUMPS on
 #: 2 ranks is not bit-reproducible from run to run, and the post-peak path follows round-off
 #: within a few load increments of ~0.005 mm there; without the limit one 2-rank run stalled
 #: at 61 % of the peak)
-U_SEPARATION = 1.882
+U_SEPARATION = 1.898
 
 
 @pytest.mark.ci_lane("chroot")

@@ -146,3 +146,50 @@ def test_stale_factors_are_renewed_when_gmres_fails():
     assert t_new.factorizations == repeats + 1
     ref_solver.destroy()
     new_solver.destroy()
+
+
+def test_iterations_on_the_last_factors_reach_the_same_solution():
+    """``solve(stale=k)``: the first iterations of a solve run on the LU factors of the last
+    Jacobian (no assembly, no factorization). Small load changes: they converge (linearly,
+    each by at least STALE_CONTRACTION) to the solution of fresh Newton solves, to the
+    tolerance, with fewer Jacobians than fresh Newton needs."""
+    ref_solver, ref_u, ref_f = _loaded_problem("lag_ref_", "mumps")
+    new_solver, new_u, new_f = _loaded_problem("lag_new_", "mumps")
+    sources = (10.0, 10.2, 10.4, 10.6)
+    ref = _solve_sequence(ref_solver, ref_u, ref_f, sources)
+    new = []
+    for value in sources:
+        new_f.value = value
+        res = new_solver.solve(stale=5)
+        new.append((res, new_u.x.array.copy()))
+    for (_, u_a), (res, u_b) in zip(ref, new):
+        assert np.max(np.abs(u_a - u_b)) <= 1e-9 * np.max(np.abs(u_a))
+        norms = np.array(res.residual_norms)
+        assert np.all(norms[1:] <= 0.5 * norms[:-1])  # every kept iteration contracts
+    first, later = new[0][0], [r for r, _ in new[1:]]
+    assert first.stale_iterations == 0  # nothing factorized yet: fresh Newton
+    assert all(r.stale_iterations >= 1 for r in later)
+    assert new_solver.timings.jacobian_calls < ref_solver.timings.jacobian_calls
+    ref_solver.destroy()
+    new_solver.destroy()
+
+
+def test_a_stale_iteration_that_does_not_contract_is_undone():
+    """A large load jump: the old factors' step does not halve the residual (or makes it
+    worse); it is undone and fresh Newton iterations solve from the same start, to the same
+    solution as without ``stale``."""
+    ref_solver, ref_u, ref_f = _loaded_problem("undo_ref_", "mumps")
+    new_solver, new_u, new_f = _loaded_problem("undo_new_", "mumps")
+    for solver, u, f in ((ref_solver, ref_u, ref_f), (new_solver, new_u, new_f)):
+        f.value = 1.0
+        solver.solve()
+        f.value = 60.0
+    ref = ref_solver.solve()
+    jac_before = new_solver.timings.jacobian_calls
+    new = new_solver.solve(stale=3)
+    assert new.stale_iterations < 3
+    assert new_solver.timings.jacobian_calls > jac_before  # fresh Newton finished it
+    assert np.max(np.abs(ref_u.x.array - new_u.x.array)) <= 1e-9 * np.max(np.abs(ref_u.x.array))
+    assert new.residual_norms[-1] <= max(1e-12, 1e-10 * ref.residual_norms[0])
+    ref_solver.destroy()
+    new_solver.destroy()
