@@ -77,6 +77,7 @@ class _Attempt:
     solves: list  # SNES iterations per solve
     return_map_iterations: int
     parts: dict  # s by STEP_PARTS
+    jacobians: int  # Jacobian assemblies (fresh Newton iterations)
 
     @property
     def rejected(self) -> int:
@@ -277,6 +278,7 @@ class Simulation:
             rec.rejected_time = attempt.rejected_time
             rec.rejected_iterations = attempt.rejected_iterations
             rec.return_map_iterations = attempt.return_map_iterations
+            rec.jacobians = attempt.jacobians
             rec.solve_iterations = list(attempt.solves)
             rec.timings = dict(attempt.parts)
         if np.isfinite(rec.force) and pb.reference_tol > 0:
@@ -448,7 +450,8 @@ class Simulation:
             c1 = self._counters()
             return _Attempt(its, passes, dd, dt_try, cut, repeats, t0, rejected_time,
                             c0["newton"] - first["newton"], list(self._solves),
-                            self._return_map_its, {k: c1[k] - c0[k] for k in STEP_PARTS})
+                            self._return_map_its, {k: c1[k] - c0[k] for k in STEP_PARTS},
+                            c1["newton"] - c0["newton"])
 
     def _next_dt(self, dt_try, its, passes, dd, *, easy: bool, dt_min: float) -> float:
         """The next step's dt: grown by ``growth`` (up to dt_max) after an easy step (no

@@ -58,7 +58,8 @@ class OutputOptions:
 #: columns of history.csv (the fields of StepRecord but its lists and timings)
 HISTORY_COLUMNS = ("step", "t", "dt", "displacement", "force", "snes_iterations",
                    "stagger_passes", "wall_time", "rejected_attempts", "rejected_time",
-                   "rejected_iterations", "return_map_iterations", "damaged_share")
+                   "rejected_iterations", "return_map_iterations", "damaged_share",
+                   "jacobians")
 
 #: a point counts as damaged (StepRecord.damaged_share) once d >= this fraction of d_cri
 DAMAGED = 0.01
@@ -89,6 +90,10 @@ class StepRecord:
     return_map_iterations: int = 0
     #: share of the quadrature points with d >= DAMAGED d_cri at the end of the step
     damaged_share: float = 0.0
+    #: Jacobian assemblies (each with its LU factorization) of the accepted attempt: its
+    #: fresh Newton iterations; the other SNES iterations ran on earlier factors
+    #: (``CoupledProblem(stale_iterations=)``)
+    jacobians: int = 0
     #: SNES iterations of each solve of the accepted attempt (one per pass, + a final one)
     solve_iterations: list = field(default_factory=list)
     #: the accepted attempt's wall time by STEP_PARTS (s)

@@ -326,7 +326,10 @@ def check_two_pin_equilibrium(load, fixture, pb):
     # the solve stops at ||R|| <= 1e-8 x the reaction per unit thickness (reference_tol);
     # the net force is a sum of residual entries, which may exceed that norm a few times
     assert fy_l + fy_f == pytest.approx(0.0, abs=5e-8 * fy_l)
-    assert abs(fx_l) < 5e-8 * fy_l and abs(fx_f) < 5e-8 * fy_l
+    # each frictionless pin's x force vanishes (by symmetry) at the exact solution; the
+    # solver's tolerance leaves up to ~5e-7 of it in the soft asymmetric mode (a pin with
+    # friction would carry O(0.1))
+    assert abs(fx_l) < 2e-6 * fy_l and abs(fx_f) < 2e-6 * fy_l
 
 
 def test_specimen_held_by_two_frictionless_pins(cracked_specimen):

@@ -38,6 +38,7 @@ def _step_row(rec, regime: str) -> dict:
             "rejected_attempts": rec.rejected_attempts, "rejected_time": rec.rejected_time,
             "rejected_iterations": rec.rejected_iterations,
             "return_map_iterations": rec.return_map_iterations,
+            "jacobians": rec.jacobians,
             "damaged_share": rec.damaged_share, "regime": regime}
 
 
@@ -76,6 +77,8 @@ def regimes(steps: list) -> dict:
             "rejected_iterations": sum(s["rejected_iterations"] for s in rows),
             "median_step_time": _median(s["wall"] for s in rows),
             "median_snes_iterations_per_step": _median(s["snes_iterations"] for s in rows),
+            # Jacobian assemblies = LU factorizations (the fresh Newton iterations)
+            "median_jacobians_per_step": _median(s["jacobians"] for s in rows),
             "median_stagger_passes": _median(s["stagger_passes"] for s in rows),
             "median_snes_iterations_per_solve": _median(
                 i for s in rows for i in s["solve_iterations"]),

@@ -318,22 +318,24 @@ def _damage_lines(d: dict | None) -> list[str]:
              f"rank(s), load {d['loadavg']}): {d['status']}, peak {_fmt(d['peak_force'], '.4g')} N "
              f"at u = {_fmt(d['u_c'], '.4g')} mm",
              f"{'regime':>23} {'steps':>5} {'acc. s':>7} {'rej.':>4} {'rej. s':>6} "
-             f"{'step s':>6} {'SNES':>5} {'passes':>6} {'/solve':>6} {'RM its':>6} "
+             f"{'step s':>6} {'SNES':>5} {'LU':>4} {'passes':>6} {'/solve':>6} {'RM its':>6} "
              f"{'t/Newton':>8} {'ratio':>5} {'ratio*':>6}"]
     for name, r in d["regimes"].items():
         lines.append(
             f"{name:>23} {r['steps']:5d} {r['accepted_time']:7.2f} {r['rejected_attempts']:4d} "
             f"{r['rejected_time']:6.2f} {_fmt(r['median_step_time'], '6.3f')} "
             f"{_fmt(r['median_snes_iterations_per_step'], '5.1f')} "
+            f"{_fmt(r.get('median_jacobians_per_step'), '4.1f')} "
             f"{_fmt(r['median_stagger_passes'], '6.1f')} "
             f"{_fmt(r['median_snes_iterations_per_solve'], '6.1f')} "
             f"{_fmt(r['median_return_map_iterations'], '6.1f')} "
             f"{_fmt(r['time_per_newton'], '8.4f')} "
             f"{_fmt(r['time_per_newton_over_pre_damage'], '5.2f')} "
             f"{_fmt(r['step_time_per_newton_over_pre_damage'], '6.2f')}")
-    lines.append("  (medians per accepted step; ratio = time per Newton iteration, assembly + "
-                 "solve, over the pre-damage regime's; ratio* = whole step per Newton "
-                 "iteration)")
+    lines.append("  (medians per accepted step; SNES: Newton iterations, LU: those with a "
+                 "fresh Jacobian and factorization; ratio = time per Newton iteration, "
+                 "assembly + solve, over the pre-damage regime's; ratio* = whole step per "
+                 "Newton iteration)")
     lines.append(f"  wall {d['wall']:.1f} s = accepted steps {d['accepted_time']:.1f} + rejected "
                  f"attempts {d['rejected_time']:.1f} ({100 * d['rejected_share']:.1f} %) + driver "
                  f"between steps {d['driver_time']:.1f} + set-up, commit, output, end "
