@@ -114,6 +114,12 @@ REUSING = ("mumps_reuse",)
 #: MUMPS factorization costs about as much as 10-15 GMRES iterations on its factors
 #: (docs/performance.md)
 REFRESH_ITERATIONS = 10
+#: (window, factor): a Newton solve whose residual norm fell by less than 1 - factor (2 %)
+#: over the last ``window`` iterations is stopped as stagnated (``SolverError``, reason
+#: DIVERGED_DTOL) instead of running on to snes_max_it (docs/performance.md); None: off
+STAGNATION = (4, 0.98)
+#: PETSc's default divergence tolerance (||R|| > divtol ||R_0|| diverges)
+DIVTOL = 1e4
 #: an iteration on the factors of an earlier Jacobian (``NonlinearSolver.solve(stale=)``)
 #: is kept only if it reduces the residual norm at least by this factor
 STALE_CONTRACTION = 0.5
@@ -219,6 +225,8 @@ class NonlinearSolver:
         self.snes.setFunction(self._residual, self.b)
         self.snes.setJacobian(self._jacobian, self.A, self.P if self.reuse else self.A)
         self.snes.setMonitor(self._monitor)
+        self.stagnation = STAGNATION
+        self.snes.setConvergenceTest(self._converged)
         self.snes.setFromOptions()
         self.snes.getKSP().setFromOptions()
         self._splits = []
@@ -296,6 +304,33 @@ class NonlinearSolver:
         self.timings.jacobian += time.perf_counter() - t0
         self.timings.jacobian_calls += 1
 
+    def _converged(self, snes, it, norms):
+        """PETSc's default test (SNESConvergedDefault: NaN, atol, rtol x ||R_0||, stol,
+        divtol) plus the stagnation stop (``self.stagnation``)."""
+        xnorm, ynorm, fnorm = norms
+        rtol, atol, stol, _ = snes.getTolerances()
+        reason = PETSc.SNES.ConvergedReason
+        if it == 0:
+            self._ttol, self._rnorm0, self._history = fnorm * rtol, fnorm, []
+        self._history.append(fnorm)
+        if not np.isfinite(fnorm):
+            return reason.DIVERGED_FNORM_NAN
+        if fnorm < atol:
+            return reason.CONVERGED_FNORM_ABS
+        if it:
+            if fnorm <= self._ttol:
+                return reason.CONVERGED_FNORM_RELATIVE
+            if ynorm < stol * xnorm:
+                return reason.CONVERGED_SNORM_RELATIVE
+            if fnorm > DIVTOL * self._rnorm0:
+                return reason.DIVERGED_DTOL
+            if self.stagnation is not None:
+                window, factor = self.stagnation
+                if it >= window and fnorm > factor * self._history[it - window]:
+                    self._stagnated = True
+                    return reason.DIVERGED_DTOL
+        return reason.CONVERGED_ITERATING
+
     def _monitor(self, snes, it, norm):
         self._norms.append(float(norm))
 
@@ -312,6 +347,7 @@ class NonlinearSolver:
         factorization; each must reduce the residual by STALE_CONTRACTION), then Newton with
         fresh Jacobians if the tolerance is not met yet (``SolveResult.stale_iterations``)."""
         self._norms = []
+        self._stagnated = False
         compat.petsc_vector(self.w).copy(self.x)
         saved = self.snes.getTolerances()
         floor = self.reference_tol * self.reference
@@ -354,9 +390,14 @@ class NonlinearSolver:
         result = SolveResult(its + stale_its, reason, list(self._norms), linear_its,
                              stale_its)
         if reason <= 0 or not np.all(np.isfinite(self._norms[-1:])):
+            why = ""
+            if self._stagnated:
+                window, factor = self.stagnation
+                why = (f" (stagnated: the residual fell by less than {1 - factor:.0%} over "
+                       f"{window} iterations)")
             raise SolverError(
-                f"SNES did not converge: reason {result.reason_name} ({reason}) after {its} "
-                f"iterations, residual norms {['%.3e' % n for n in self._norms]}",
+                f"SNES did not converge: reason {result.reason_name} ({reason}){why} after "
+                f"{its} iterations, residual norms {['%.3e' % n for n in self._norms]}",
                 reason,
             )
         return result

@@ -3,11 +3,14 @@ a force of the problem (``NonlinearSolver.set_reference``, docs/coupled.md)."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
+from petsc4py import PETSc
 
 from clot_fenicsx import compat
 from clot_fenicsx.solver import NonlinearSolver, SolverError
@@ -193,3 +196,26 @@ def test_a_stale_iteration_that_does_not_contract_is_undone():
     assert new.residual_norms[-1] <= max(1e-12, 1e-10 * ref.residual_norms[0])
     ref_solver.destroy()
     new_solver.destroy()
+
+
+def test_a_stagnating_solve_stops_early():
+    """Without a tolerance (atol = rtol = 0) Newton converges quadratically down to the
+    round-off floor and then stagnates there. The stagnation stop (solver.STAGNATION: the
+    residual down by less than 2 % over 4 iterations) ends it with DIVERGED_DTOL soon after
+    it reaches the floor; without the stop it runs to snes_max_it."""
+    opts = {"snes_rtol": 0.0, "snes_atol": 0.0, "snes_max_it": 20,
+            "snes_linesearch_type": "basic"}  # bt would stop at the floor: no decrease
+    solver, u, _ = _problem("stag_a_", options=opts)
+    with pytest.raises(SolverError, match="stagnated") as info:
+        solver.solve()
+    assert info.value.reason == PETSc.SNES.ConvergedReason.DIVERGED_DTOL
+    norms = [float(v) for v in re.findall(r"'([0-9.e+-]+)'", str(info.value))]
+    assert len(norms) - 1 < 12  # iterations: quadratic descent (~5), then the window of 4
+    assert norms[-1] > 0.98 * norms[-5] and norms[-1] < 1e-10 * norms[0]
+    solver.destroy()
+    solver, u, _ = _problem("stag_b_", options=opts)
+    solver.stagnation = None
+    with pytest.raises(SolverError, match="DIVERGED_MAX_IT") as info:
+        solver.solve()
+    assert "stagnated" not in str(info.value)
+    solver.destroy()
