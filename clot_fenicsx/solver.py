@@ -189,6 +189,7 @@ class NonlinearSolver:
         self._p_assembled = False  # P holds A's nonzero pattern (after its first renewal)
         self.x = self.b.duplicate()
         self._dx = self.b.duplicate()
+        self._gap = self.b.duplicate()
         self._factored = False  # the KSP holds factors of an assembled Jacobian
         self.timings = SolveTimings()
         self._norms = []
@@ -271,11 +272,22 @@ class NonlinearSolver:
         with b.localForm() as bl:
             bl.set(0.0)
         fem_petsc.assemble_vector(b, self.L)
-        compat.apply_lifting(b, [self.a], [self.bcs], x0=[x], alpha=-1.0)
+        if self._bc_gap(x):
+            compat.apply_lifting(b, [self.a], [self.bcs], x0=[x], alpha=-1.0)
         b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         compat.set_bc(b, self.bcs, x, -1.0)
         self.timings.residual += time.perf_counter() - t0
         self.timings.residual_calls += 1
+
+    def _bc_gap(self, x) -> bool:
+        """Does ``x`` differ from the Dirichlet values anywhere (any rank)? If not, the
+        lifting term A (g - x) of the residual is zero and is not assembled (it costs an
+        assembly of the Jacobian's cells at the Dirichlet boundary)."""
+        gap = self._gap
+        with gap.localForm() as gl:
+            gl.set(0.0)
+        compat.set_bc(gap, self.bcs, x, 1.0)  # g - x on the Dirichlet dofs, 0 elsewhere
+        return gap.norm(PETSc.NormType.NORM_INFINITY) > 0.0
 
     def _jacobian(self, snes, x, A, P):
         t0 = time.perf_counter()
@@ -465,6 +477,7 @@ class NonlinearSolver:
         self.b.destroy()
         self.x.destroy()
         self._dx.destroy()
+        self._gap.destroy()
 
 
 def _release_options(names) -> None:

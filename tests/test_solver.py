@@ -219,3 +219,31 @@ def test_a_stagnating_solve_stops_early():
         solver.solve()
     assert "stagnated" not in str(info.value)
     solver.destroy()
+
+
+def test_residual_skips_the_lifting_only_where_it_is_zero():
+    """The residual assembles the lifting term A (g - x) only when x differs from the
+    Dirichlet values; either way it equals the residual assembled with the lifting."""
+    from dolfinx.fem import petsc as fem_petsc
+
+    solver, u, _ = _problem("lift_a_")
+    msh = u.function_space.mesh
+    fdim = msh.topology.dim - 1
+    boundary = fem.locate_dofs_topological(u.function_space, fdim,
+                                           mesh.exterior_facet_indices(msh.topology))
+    rng = np.random.default_rng(3)
+    for on_dirichlet_values in (True, False):
+        u.x.array[:] = rng.uniform(0.1, 0.5, u.x.array.size)
+        if on_dirichlet_values:
+            u.x.array[boundary] = 0.0  # = g
+        u.x.scatter_forward()  # ghosts = their owners' values
+        x = compat.petsc_vector(u)
+        assert solver._bc_gap(x) is (not on_dirichlet_values)
+        ref = fem_petsc.assemble_vector(solver.L)
+        compat.apply_lifting(ref, [solver.a], [solver.bcs], x0=[x], alpha=-1.0)
+        ref.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        compat.set_bc(ref, solver.bcs, x, -1.0)
+        got = solver.current_residual()
+        assert np.allclose(got, ref.array, rtol=1e-13, atol=1e-13 * np.max(np.abs(ref.array)))
+        ref.destroy()
+    solver.destroy()
