@@ -24,14 +24,16 @@ WORLD = MPI.COMM_WORLD
 #: limit 0.1, the nonlocal source capped at twice the breaking excess, broken points
 #: draining into the crack (tau_drain), the convex residual solid (residual_convex) and the
 #: staggered passes starting on the last factors (stale_iterations = 2): measured 1.8978 on 1
-#: and on 2 ranks, 61 steps (with a fresh Jacobian for every Newton iteration 1.8817, the same
+#: and on 2 ranks with dolfinx 0.5, 1.8817 with dolfinx 0.9, 61 steps each: the force falls
+#: below 5 % of the peak one load increment (0.016 mm) apart, hence the tolerance of 0.02 mm
+#: (with a fresh Jacobian for every Newton iteration 1.8817 on dolfinx 0.5, the same
 #: forces to 1e-9 until the last steps: on the demo's h_min 0.3 mm case until F = 7 % of the
 #: peak; with the ln^2 J residual solid 1.8680, 69
 #: steps; without the drainage 1.8854; the cap at 1.25 times the excess gave 1.9279; MUMPS on
 #: 2 ranks is not bit-reproducible from run to run, and the post-peak path follows round-off
 #: within a few load increments of ~0.005 mm there; without the limit one 2-rank run stalled
 #: at 61 % of the peak)
-U_SEPARATION = 1.898
+U_SEPARATION = 1.890
 
 
 @pytest.mark.ci_lane("chroot")
@@ -56,7 +58,7 @@ def test_quick_plate_separates(mpi_tmp_path):
     assert summary["separated"] is True and summary["crack_band_connected"] is True
     assert F[-1] < 0.05 * F[i] and summary["force_end_over_max"] < 0.05
     assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1646
-    assert abs(u[-1] - U_SEPARATION) < 0.015  # mm, 1 and 2 ranks
+    assert abs(u[-1] - U_SEPARATION) < 0.02  # mm, 1 and 2 ranks, dolfinx 0.5 and 0.9
     assert np.all(np.diff(d) >= 0.0) and d[-1] > 0.99 * case.params.d_cri
     # crack measures (clot_fenicsx.crack): the crack starts at the hole before the peak and
     # runs along the ligament (7.5 mm) at y ~ 0 to the outer edge
