@@ -187,6 +187,11 @@ class Simulation:
         total_its = 0
         passes = 0
         jac0 = pb.solver.timings.jacobian_calls
+
+        def stale() -> int:
+            # passes after the first may start on the last factors if they are this
+            # attempt's (so that a restart from a checkpoint takes the same path)
+            return pb.stale_iterations if pb.solver.timings.jacobian_calls > jac0 else 0
         # inexact passes (stagger_forcing): each pass reduces the residual by the factor
         # stagger_forcing only, down to the step's own tolerance (the SNES tolerances
         # relative to the first pass's initial residual), which the last pass must meet
@@ -195,13 +200,10 @@ class Simulation:
         for passes in range(1, pb.max_stagger + 1):
             if self.interrupt is not None and self.interrupt():
                 raise StepInterrupted(f"step interrupted in pass {passes}")
-            # passes after the first may start on the last factors, if they are this
-            # attempt's (so that a restart from a checkpoint takes the same path)
-            stale = pb.stale_iterations if pb.solver.timings.jacobian_calls > jac0 else 0
             if forcing is None:
-                res = pb.solver.solve(stale=stale)
+                res = pb.solver.solve(stale=stale())
             else:
-                res = pb.solver.solve(rtol=forcing, atol=tight, stale=stale)
+                res = pb.solver.solve(rtol=forcing, atol=tight, stale=stale())
                 if tight is None:
                     rtol, atol = pb.solver.tolerances
                     tight = max(atol, rtol * res.residual_norms[0])
@@ -218,9 +220,7 @@ class Simulation:
             self.timings["return_map"] += time.perf_counter() - t0
             if stats.change < pb.stagger_tol:
                 if forcing is not None and res.residual_norms[-1] > tight:
-                    stale = (pb.stale_iterations
-                             if pb.solver.timings.jacobian_calls > jac0 else 0)
-                    final = pb.solver.solve(rtol=0.0, atol=tight, stale=stale).iterations
+                    final = pb.solver.solve(rtol=0.0, atol=tight, stale=stale()).iterations
                     total_its += final
                     self._solves.append(final)
                 break
