@@ -369,8 +369,9 @@ class NonlinearSolver:
             self._residual(None, x, b)
             new = b.norm()
             if not (np.isfinite(new) and new <= STALE_CONTRACTION * norm):
-                x.axpy(1.0, dx)  # undo: the fresh Newton iterations start from here
-                self._residual(None, x, b)
+                # undo: the fresh Newton iterations start from here (the SNES assembles
+                # the residual there itself)
+                x.axpy(1.0, dx)
                 break
             norm = new
             self._norms.append(float(norm))
