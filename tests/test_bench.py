@@ -171,13 +171,16 @@ def test_summary_targets_and_plot(mpi_tmp_path):
     for r in s["sizes"]:
         assert r["ratio_time_per_newton"] == pytest.approx(
             r["time_per_newton"] / r["baseline_time_per_newton"])
+        assert r["ratio_step_time"] == pytest.approx(
+            r["median_step_time"] / r["baseline_median_step_time"])
         assert set(r["solvers"]) == {"fieldsplit_gamg", "mumps_ooc"}
         assert r["solvers"]["fieldsplit_gamg"]["linear_iterations_per_newton"] > 1
         assert r["solvers"]["mumps_ooc"]["mumps_mb"] is not None
         assert sum(r["fractions"].values()) == pytest.approx(1.0)
     assert "growth_exponent_step_time" in s
     names = [t["target"] for t in s["targets"]]
-    assert "median SNES iterations per step" in names
+    assert "median fresh-Jacobian Newton iterations per step" in names
+    assert "full / baseline time per step, pre-damage" in names
     assert "full / baseline time per Newton iteration" in names
     # 4 cases per mesh (full, baseline, fieldsplit, out-of-core), JSON-able
     assert len(data["cases"]) == 8 and data["ranks"] == WORLD.size

@@ -136,6 +136,7 @@ class BenchResult:
             "median_snes_iterations_per_solve": _median(
                 [i for s in self.steps for i in s.solve_iterations]),
             "median_stagger_passes": self.median("stagger_passes"),
+            "median_factorizations_per_step": self.median("factorizations"),
             "median_linear_iterations_per_newton": _median(
                 [li / max(si, 1) for s in self.steps
                  for si, li in zip(s.solve_iterations, s.linear_iterations) if si > 0]),

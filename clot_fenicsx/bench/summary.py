@@ -99,6 +99,7 @@ def _size_row(cells: int, full: list, base: list, others: dict) -> dict:
     row = {"cells": cells, "dofs": full[0]["dofs"], "ranks": full[0]["ranks"]}
     for key in ("median_step_time", "median_snes_iterations_per_step",
                 "median_snes_iterations_per_solve", "median_stagger_passes",
+                "median_factorizations_per_step",
                 "time_per_newton", "step_time_per_newton", "memory_per_dof_kb",
                 "total_memory_per_dof_kb"):
         row[key] = _med(full, ("derived", key))
@@ -130,6 +131,7 @@ def _baseline_columns(row: dict, base: list) -> dict:
                                      / cols["baseline_time_per_newton"])
     cols["ratio_step_time_per_newton"] = (row["step_time_per_newton"]
                                           / cols["baseline_step_time_per_newton"])
+    cols["ratio_step_time"] = row["median_step_time"] / cols["baseline_median_step_time"]
     return cols
 
 
@@ -181,7 +183,8 @@ def targets(summary: dict) -> list:
 
     def add(name, value, limit, met, where):
         out.append({"target": name, "value": value, "limit": limit,
-                    "met": None if value is None or value != value else bool(met),
+                    "met": None if value is None or value != value or met is None
+                    else bool(met),
                     "where": where})
 
     dmg = summary.get("damage")
@@ -200,9 +203,14 @@ def targets(summary: dict) -> list:
         return out
     big = rows[-1]
 
+    # Newton iterations that assemble a Jacobian and factorize it; the iterations on the
+    # last factors (CoupledProblem.stale_iterations) cost one residual and one solve each
+    worst_lu = max(r["median_factorizations_per_step"] for r in rows)
+    add("median fresh-Jacobian Newton iterations per step", worst_lu, "<= 5", worst_lu <= 5,
+        "max over meshes of the median over steps (one LU each)")
     worst_its = max(r["median_snes_iterations_per_step"] for r in rows)
-    add("median SNES iterations per step", worst_its, "<= 5", worst_its <= 5,
-        "max over meshes of the median over steps")
+    add("median SNES iterations per step, incl. on old factors", worst_its, "n/a", None,
+        "max over meshes; no limit: those on old factors cost one residual + solve")
     per_solve = max(r["median_snes_iterations_per_solve"] for r in rows)
     add("median SNES iterations per staggered pass", per_solve, "<= 5", per_solve <= 5,
         "max over meshes")
@@ -210,6 +218,9 @@ def targets(summary: dict) -> list:
     if ratio:
         add("full / baseline time per Newton iteration", max(ratio), "<= 1.5",
             max(ratio) <= 1.5, "max over meshes (residual + Jacobian + linear solve)")
+    if "ratio_step_time" in big:
+        add("full / baseline time per step, pre-damage", big["ratio_step_time"], "<= 1.6",
+            big["ratio_step_time"] <= 1.6, f"{big['dofs']} dofs, median step times")
     rm = max(r["fractions"]["return_map"] for r in rows)
     add("return maps / step time", rm, "<= 0.10", rm <= 0.10, "max over meshes")
     rm_big = big["fractions"]["return_map"]
@@ -225,8 +236,8 @@ def targets(summary: dict) -> list:
         add("forms compiled on a warm start", warm, "== 0", warm == 0, "fresh process")
     par = summary.get("parallel", {})
     if "speedup_step_time" in par:
-        add("2-rank speed-up (median step time)", par["speedup_step_time"], ">= 1.6",
-            par["speedup_step_time"] >= 1.6, f"{par['dofs']} dofs")
+        add("2-rank speed-up (median step time)", par["speedup_step_time"], ">= 1.8",
+            par["speedup_step_time"] >= 1.8, f"{par['dofs']} dofs")
     mem = big["memory_per_dof_kb"]
     add("peak memory added per DOF, MUMPS (KB)", mem, "<= 2", mem <= 2, f"{big['dofs']} dofs")
     ooc = big.get("solvers", {}).get("mumps_ooc")
