@@ -15,7 +15,9 @@ Environment: OUT (folder), RESUME=1 (continue from OUT's checkpoint), ANY_PARAME
 (accept a checkpoint written with other parameters), PARAMS="name=value,..." (parameter
 overrides), PETSC="option=value,..." (solver options), MESH="h_min=0.1,..." (mesh options of
 meshes.build("single_edge_crack", resolution="paper")), QUICK=1 (the quick demo's settings and
-mesh instead of the paper-resolution ones), CHECKPOINT_MINUTES (default 5);
+mesh instead of the paper-resolution ones), SEPARATE=1 (run every fibrin content to
+separation, as the paper-resolution demo does; the quick demo runs only low fibrin so far),
+CHECKPOINT_MINUTES (default 5);
 DEMO_FINGERPRINT=1 (write checkpoints with the demo's fingerprint, so that
 `clot-fenicsx demo sent-fibrin --crack-h-min H --resume` continues the case: give the demo's
 levels and mesh; ANY_PARAMETERS=1 once to convert a checkpoint written without it);
@@ -35,7 +37,11 @@ crack), CELL_CONVEX=J_s (the cells' volumetric term continued beyond its inflect
 J_s if > 0, by its tangent line: convex, so opened cells stay elliptic), STALL_ACCEPT="a,b,c"
 (accept a stagnated Newton solve whose u residual is <= a times the reference force, p rows'
 volume defect <= b of each node's volume, Ybar rows' defect <= c max |Ybar|),
-HOLD_YBAR=w (Ybar held at the dofs whose cells all have weight >= w); NAN_CAPTURE=n
+HOLD_YBAR=w (Ybar held at the dofs whose cells all have weight >= w); REPORT_HELD=1 (after
+each accepted step, print the y-force the held dofs carry against the pin's);
+RESIDUAL_RAMP="f,c" (the residual solid's moduli scaled by a factor that starts at 1 and is
+multiplied by f after each accepted step, down to c: does the force of an opened crack
+scale with them); NAN_CAPTURE=n
 (print the points whose driving force is NaN at the first n NaN residuals after t = 54.03 s).
 Stop it by signalling the ranks, not mpirun: pkill -TERM -f "^.venv/bin/python scripts/exp".
 """
@@ -72,6 +78,8 @@ def make_case():
     if env("MESH") is not None:
         cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
     cfg["softening_control"] = True
+    if env("SEPARATE") == "1":  # every fibrin content to separation (QUICK=1: low only)
+        cfg["separated"] = tuple(name for name, _ in sent.FIBRIN)
     # the demo's case (to separation; snapshot levels for low fibrin only); LEVELS replaces
     # the levels: on a resume pass only those above the checkpoint's u_y, or the first step
     # after it takes the levels below
@@ -187,13 +195,14 @@ def _dofs_among(subs, wmin, weight, n):
 
 def _holder(label, pick):
     """After each accepted step hold the dofs ``pick(pb, wmin, n)`` returns, as (dofs,
-    values or None for their current values) pairs, by one Dirichlet condition."""
+    values or None for their current values) pairs, by one Dirichlet condition. A resumed run
+    holds them before its first step too (from the checkpoint's state), so that the dofs held
+    when the checkpoint was written are not released for one step."""
     held = {"g": None, "dofs": np.zeros(0, np.int32), "bc": None}
     accept = simulation.Simulation.accept
+    try_step = simulation.Simulation.try_step
 
-    def patched(self, *args, **kwargs):
-        rec = accept(self, *args, **kwargs)
-        pb = self.problem
+    def hold(pb, step):
         W, n = pb.W, len(pb.w.x.array)
         n_owned = W.dofmap.index_map.size_local * W.dofmap.index_map_bs
         if held["g"] is None:
@@ -211,9 +220,36 @@ def _holder(label, pick):
             pb.solver.bcs.append(held["bc"])
             total = COMM.allreduce(len(held["dofs"]))
             if COMM.rank == 0:
-                print(f"{label}: step {args[0]}, {total} dofs held", flush=True)
+                print(f"{label}: step {step}, {total} dofs held", flush=True)
+        if env("REPORT_HELD") == "1":
+            _report_held(pb, held["dofs"], step, label)
+
+    def patched_accept(self, *args, **kwargs):
+        rec = accept(self, *args, **kwargs)
+        hold(self.problem, args[0])
         return rec
-    simulation.Simulation.accept = patched
+
+    def patched_try_step(self, *args, **kwargs):
+        if held["g"] is None:  # the first step of this process: hold from the start state
+            hold(self.problem, "start")
+        return try_step(self, *args, **kwargs)
+    simulation.Simulation.accept = patched_accept
+    simulation.Simulation.try_step = patched_try_step
+
+
+def _report_held(pb, held, step, label):
+    """The y-force the held dofs carry (the residual there, summed: what the anchors add to
+    the specimen) and the number of held y-dofs, against the load pin's reaction."""
+    b = pb.solver.residual_vector()
+    n_owned = pb.W.dofmap.index_map.size_local * pb.W.dofmap.index_map_bs
+    _, ymap = pb.W.sub(0).sub(1).collapse()
+    ydofs = np.intersect1d(np.asarray(ymap), held[held < n_owned])
+    f_held = COMM.allreduce(float(b.array[ydofs].sum()) if ydofs.size else 0.0) * pb.thickness
+    n_y = COMM.allreduce(int(ydofs.size))
+    b.destroy()
+    if COMM.rank == 0:
+        print(f"{label}: step {step}, held y-dofs {n_y}, their y-force {f_held:.6e} N, "
+              f"pin reaction {pb.reaction_force():.6e} N", flush=True)
 
 
 def erosion(weight):
@@ -417,6 +453,39 @@ def _fd_report(s, PETSc):
     A.destroy()
 
 
+def residual_ramp(spec):
+    """The residual solid's moduli (mu_r, lambda_r; not its compaction barrier) times a
+    factor c, 1 at the start, multiplied by ``factor`` after each accepted step down to
+    ``floor`` (spec = "factor,floor"): does the force the opened crack still carries scale
+    with the residual solid? (c is a Constant of the forms: nothing is recompiled.)"""
+    import ufl
+
+    from clot_fenicsx.constitutive import clot
+
+    factor, floor = (float(v) for v in spec.split(","))
+    ramp = {"c": None}
+    energy = clot.ClotModel.residual_energy
+
+    def patched(self, I1, J, H_TCA):
+        if ramp["c"] is None:
+            ramp["c"] = fem.Constant(ufl.domain.extract_unique_domain(J), 1.0)
+        barrier = self._barrier_eq(J, H_TCA)
+        return ramp["c"] * (energy(self, I1, J, H_TCA) - barrier) + barrier
+    clot.ClotModel.residual_energy = patched
+    accept = simulation.Simulation.accept
+
+    def patched_accept(self, *args, **kwargs):
+        rec = accept(self, *args, **kwargs)
+        c = ramp["c"]
+        if c is not None and float(c.value) > floor:
+            c.value = max(floor, float(c.value) * factor)
+            if COMM.rank == 0:
+                print(f"residual ramp: step {args[0]}, residual solid x {float(c.value):.4g}",
+                      flush=True)
+        return rec
+    simulation.Simulation.accept = patched_accept
+
+
 def main():
     case = make_case()
     if int(env("FD_CHECK", "0")):
@@ -434,6 +503,8 @@ def main():
         lagged_handover()
     if float(env("ERODE_WEIGHT", "0")) > 0:
         erosion(float(env("ERODE_WEIGHT")))
+    if env("RESIDUAL_RAMP"):
+        residual_ramp(env("RESIDUAL_RAMP"))
     if env("CELL_CONVEX"):
         cell_convex(float(env("CELL_CONVEX")))
     if env("STALL_ACCEPT"):
