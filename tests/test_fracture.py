@@ -3,7 +3,9 @@ r"""Loading through the softening branch (docs/fracture.md): the quick plate wit
 past its force maximum to complete separation, without a solver failure. Before the cures
 of docs/fracture.md the same case stopped at 71 % of the peak (the residual jumped each time
 a point broke; the compaction barrier of damaged material was only C1 at J = 1; the chains
-of breaking points locked; the residual solid's tangent vanished in the opened crack)."""
+of breaking points locked; the residual solid's tangent vanished in the opened crack).
+The quick double-edge specimen (tension and shear, u_y/u_x = 0.5) is loaded to separation
+between its two notch tips too."""
 
 from __future__ import annotations
 
@@ -126,3 +128,44 @@ def test_damage_increment_must_be_a_fraction():
         with pytest.raises(ValueError, match="damage_increment"):
             TimeStepping(t_end=1.0, dt=0.1, damage_increment=bad)
     assert TimeStepping(t_end=1.0, dt=0.1, damage_increment=0.05).damage_increment == 0.05
+
+
+#: the quick double-edge specimen at u_y/u_x = 0.5 loaded to separation (``to_separation``):
+#: measured with dolfinx 0.5, separated at u_x = 9.2915 mm serially (186 steps, 182 s) and
+#: at the same displacement on 2 ranks (186 steps, to 1e-12 mm); peak shear force 0.087612 N
+#: at u_x = 8.195 mm; the force falls below 5 % there (4.9 %)
+DOUBLE_EDGE_SEPARATION = 9.29
+
+
+@pytest.mark.ci_lane("host")
+def test_double_edge_separates(mpi_tmp_path):
+    """The double-edge specimen in tension and shear (u_y/u_x = 0.5, Figs. 24-27) is loaded
+    through its softening branch until complete separation: the shear force below 5 % of
+    its maximum and a band of d >= 0.95 d_cri from one notch tip to the other. The damage
+    starts at a notch tip before the force maximum, and the band runs the whole ligament."""
+    from clot_fenicsx.studies import mixed_mode
+    from clot_fenicsx.studies.common import to_separation
+
+    cfg = mixed_mode.settings(True)
+    case = to_separation(mixed_mode._case("ratio_0.5", "u_y/u_x = 0.5", 0.5, cfg))
+    case = dataclasses.replace(case, every=0)
+    result = run_case(case, mpi_tmp_path, WORLD, prefix="fracture_de_")
+    F, u, d = result.curve["F"], result.curve["u"], result.curve["d_max"]
+    i = int(np.argmax(F))
+    print(f"peak {F[i]:.6f} N at u_x = {u[i]:.4f} mm; last F/F_max {F[-1] / F[i]:.4f} at "
+          f"u_x = {u[-1]:.4f} mm, {result.steps} steps, status {result.status}")
+    assert result.status == "separated", result.failure
+    s = result.summary()
+    assert s["separated"] is True and s["crack_band_connected"] is True
+    assert F[-1] < 0.05 * F[i]
+    assert F[i] == pytest.approx(0.08761, rel=0.01) and u[i] == pytest.approx(8.195, rel=0.02)
+    assert abs(u[-1] - DOUBLE_EDGE_SEPARATION) < 0.1  # mm, 1 and 2 ranks
+    # the damage starts at a notch tip, (5, 0) or (15, 0) mm, before the maximum
+    x, y = s["initiation_point"]
+    assert min(math.hypot(x - 5.0, y), math.hypot(x - 15.0, y)) < 0.5
+    assert s["initiation_displacement"] < u[i]
+    # the broken band spans the 10 mm ligament between the tips
+    assert 9.5 < s["crack_length_mm"] < 10.5
+    assert np.all(np.diff(d) >= 0.0) and d[-1] > 0.99 * case.params.d_cri
+    D = result.curve["dissipation"]
+    assert D[-1] > 0.0 and np.all(np.diff(D) >= 0.0)
