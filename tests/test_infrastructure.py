@@ -126,12 +126,18 @@ def test_compat_makes_the_project_options_dolfinx_defaults():
     assert merged["cffi_extra_compile_args"] == list(jit.COMPILE_ARGS)
 
 
-def test_compile_timer_records_slowest_first():
+def test_compile_timer_records_slowest_first(monkeypatch):
+    # a fake clock: the blocks take 0.25 s and 2.0 s whatever the machine's load (a real
+    # clock made this test fail when the process was descheduled in the short block)
+    ticks = iter([10.0, 10.25, 20.0, 22.0])
+    monkeypatch.setattr(jit.time, "perf_counter", lambda: next(ticks))
     timer = jit.CompileTimer()
     with timer.measure("small", "form") as rec:
         rec.cache_hit = True
     with timer.measure("big", "expression"):
-        sum(range(200_000))
+        pass
+    monkeypatch.undo()
+    assert [r.seconds for r in timer.records()] == [0.25, 2.0]
     assert [r.name for r in timer.records()] == ["small", "big"]
     assert [r.name for r in timer.slowest()] == ["big", "small"]
     assert timer.records()[0].cache_hit is True and timer.records()[1].cache_hit is None
