@@ -78,7 +78,7 @@ def make_case():
     if env("MESH") is not None:
         cfg["mesh"] = {k: value(v) for k, v in pairs(env("MESH"))}
     cfg["softening_control"] = True
-    if env("SEPARATE") == "1":  # every fibrin content to separation (QUICK=1: low only)
+    if env("SEPARATE") == "1":  # every fibrin content to separation (else quick: low only)
         cfg["separated"] = tuple(name for name, _ in sent.FIBRIN)
     # the demo's case (to separation; snapshot levels for low fibrin only); LEVELS replaces
     # the levels: on a resume pass only those above the checkpoint's u_y, or the first step
