@@ -17,7 +17,8 @@ overrides), PETSC="option=value,..." (solver options), MESH="h_min=0.1,..." (mes
 meshes.build("single_edge_crack", resolution="paper")), QUICK=1 (the quick demo's settings and
 mesh instead of the paper-resolution ones), SEPARATE=1 (run every fibrin content to
 separation, as the paper-resolution demo does; the quick demo runs only low fibrin so far),
-CHECKPOINT_MINUTES (default 5);
+CHECKPOINT_MINUTES (default 5); STOP_DROP=f (stop once the force is the fraction f below its
+maximum instead of at separation: how a parameter moves the peak and u_c); at the end it writes the case's summary to OUT/summary.json;
 DEMO_FINGERPRINT=1 (write checkpoints with the demo's fingerprint, so that
 `clot-fenicsx demo sent-fibrin --crack-h-min H --resume` continues the case: give the demo's
 levels and mesh; ANY_PARAMETERS=1 once to convert a checkpoint written without it);
@@ -87,6 +88,9 @@ def make_case():
     if env("LEVELS") is not None:
         case = dataclasses.replace(case, snapshots=tuple(
             float(v) for v in filter(None, env("LEVELS").split(","))))
+    if env("STOP_DROP") is not None:  # a peak study: stop at this force drop, not separation
+        case = dataclasses.replace(case, stop_drop=float(env("STOP_DROP")),
+                                   stop_at_separation=False)
     over = {k: value(v) for k, v in pairs(env("PARAMS"))}
     petsc = dict(case.petsc_options or {}, **dict(pairs(env("PETSC"))))
     return dataclasses.replace(case, params=case.params.replace(**over), petsc_options=petsc)
@@ -531,6 +535,11 @@ def main():
         return
     if COMM.rank == 0:
         print("status:", r.status, r.failure or "")
+        import json
+        from pathlib import Path
+        summary = Path(env("OUT", "out/crawl")) / "summary.json"
+        summary.write_text(json.dumps(r.summary(), indent=1, default=str))
+        print("summary:", summary)
 
 
 if __name__ == "__main__":
