@@ -18,7 +18,8 @@ meshes.build("single_edge_crack", resolution="paper")), QUICK=1 (the quick demo'
 mesh instead of the paper-resolution ones), SEPARATE=1 (run every fibrin content to
 separation, as the paper-resolution demo does; the quick demo runs only low fibrin so far),
 CHECKPOINT_MINUTES (default 5); STOP_DROP=f (stop once the force is the fraction f below its
-maximum instead of at separation: how a parameter moves the peak and u_c); at the end it writes the case's summary to OUT/summary.json;
+maximum instead of at separation: how a parameter moves the peak and u_c); at the end it
+writes the case's summary to OUT/summary.json;
 DEMO_FINGERPRINT=1 (write checkpoints with the demo's fingerprint, so that
 `clot-fenicsx demo sent-fibrin --crack-h-min H --resume` continues the case: give the demo's
 levels and mesh; ANY_PARAMETERS=1 once to convert a checkpoint written without it);
