@@ -3,7 +3,8 @@ move the plate-hole results at the paper's resolution (docs/full-runs.md, "How s
 softening controls at this resolution").
 
 Runs one mesh-ladder case of ``clot-fenicsx demo plate-hole`` (paper resolution; MESH =
-coarse / moderate / fine, default moderate) to separation with parameter overrides, e.g.
+coarse / moderate / fine, default moderate; QUICK=1: the quick demo's ladder, MESH = h0.3 /
+h0.2 / h0.15, default h0.15) to separation with parameter overrides, e.g.
 
     PARAMS=tau_d=0.0208 OUT=out/plate-taud .venv/bin/python scripts/experiments/plate_halving.py
 
@@ -26,7 +27,8 @@ env = os.environ.get
 
 
 def main():
-    case = plate_hole.ladder_case(env("MESH", "moderate"), quick=False)
+    quick = env("QUICK") == "1"
+    case = plate_hole.ladder_case(env("MESH", "h0.15" if quick else "moderate"), quick=quick)
     over = {}
     for kv in filter(None, env("PARAMS", "").split(",")):
         k, v = kv.split("=", 1)
