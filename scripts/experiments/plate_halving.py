@@ -1,6 +1,6 @@
 """Research script, not part of the package: how far the softening control's regularisations
-move the plate-hole results at the paper's resolution (docs/full-runs.md, "How small are the
-softening controls at this resolution").
+move the plate-hole results at the paper's resolution (docs/full-runs.md, plate-hole, "τ_d is not
+small at this resolution").
 
 Runs one mesh-ladder case of ``clot-fenicsx demo plate-hole`` (paper resolution; MESH =
 coarse / moderate / fine, default moderate; QUICK=1: the quick demo's ladder, MESH = h0.3 /
