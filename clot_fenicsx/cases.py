@@ -46,8 +46,8 @@ def softening_control_overrides() -> dict:
     return dict(parameters.SOFTENING_CONTROL)
 
 
-#: Load-point speed (mm/s) for which SOFTENING_CONTROL's tau_d was chosen (the notched
-#: strip of docs/parameters.md, "Loading past the peak force": 0.1 s at 0.5 mm/s).
+#: Load-point speed (mm/s) for which SOFTENING_CONTROL's tau_d is given (docs/parameters.md,
+#: "Loading past the peak force": 0.0125 s at 0.5 mm/s, 0.00625 mm of travel).
 SOFTENING_CONTROL_REFERENCE_RATE = 0.5
 
 
@@ -57,9 +57,10 @@ def model_parameters(params, softening_control: bool = True, rate: float | None 
 
     With ``rate`` (load-point speed, mm/s) the damage relaxation time is scaled to the same
     load-point travel per relaxation time as the reference, tau_d = tau_d,ref x 0.5 mm/s / rate
-    (0.05 mm): small against the time to the peak at every rate (the rule of
-    docs/parameters.md), and the same lag in displacement for every rate of a rate study, so
-    that the softening control does not bias the comparison between rates."""
+    (0.00625 mm): small against the time to the peak at every rate (the rule of
+    docs/parameters.md: halving it moves the paper-resolution peak forces by less than 1 %),
+    and the same lag in displacement for every rate of a rate study, so that the softening
+    control does not bias the comparison between rates."""
     reg = softening_control_overrides() if softening_control else None
     if not reg:
         return params

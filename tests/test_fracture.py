@@ -24,18 +24,15 @@ WORLD = MPI.COMM_WORLD
 
 #: load-point displacement (mm) at which the quick plate separates with the damage-increment
 #: limit 0.1, the nonlocal source capped at twice the breaking excess, broken points
-#: draining into the crack (tau_drain), the convex residual solid (residual_convex) and the
-#: staggered passes starting on the last factors (stale_iterations = 2): measured 1.8978 on 1
-#: and on 2 ranks with dolfinx 0.5, 1.8817 with dolfinx 0.9, 61 steps each: the force falls
-#: below 5 % of the peak one load increment (0.016 mm) apart, hence the tolerance of 0.02 mm
-#: (with a fresh Jacobian for every Newton iteration 1.8817 on dolfinx 0.5, the same
-#: forces to 1e-9 until the last steps: on the demo's h_min 0.3 mm case until F = 7 % of the
-#: peak; with the ln^2 J residual solid 1.8680, 69
-#: steps; without the drainage 1.8854; the cap at 1.25 times the excess gave 1.9279; MUMPS on
-#: 2 ranks is not bit-reproducible from run to run, and the post-peak path follows round-off
-#: within a few load increments of ~0.005 mm there; without the limit one 2-rank run stalled
-#: at 61 % of the peak)
-U_SEPARATION = 1.890
+#: draining into the crack (tau_drain), the convex residual solid (residual_convex), the
+#: staggered passes starting on the last factors (stale_iterations = 2) and tau_d = 0.0125 s
+#: x 0.5/1.2 (SOFTENING_CONTROL since 2026-12-25): measured 1.3814 serially with dolfinx
+#: 0.5, 79 steps (with the earlier tau_d = 0.1 s: 1.8978 on 1 and 2 ranks with dolfinx 0.5,
+#: 1.8817 with dolfinx 0.9, 61 steps). The force falls below 5 % of the peak within a load
+#: increment or two of ~0.005-0.016 mm, hence the tolerance of 0.02 mm (MUMPS on 2 ranks is
+#: not bit-reproducible from run to run, and the post-peak path follows round-off there;
+#: without the limit one 2-rank run stalled at 61 % of the peak)
+U_SEPARATION = 1.381
 
 
 @pytest.mark.ci_lane("chroot")
@@ -59,7 +56,7 @@ def test_quick_plate_separates(mpi_tmp_path):
     summary = result.summary()
     assert summary["separated"] is True and summary["crack_band_connected"] is True
     assert F[-1] < 0.05 * F[i] and summary["force_end_over_max"] < 0.05
-    assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1646
+    assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1577
     assert abs(u[-1] - U_SEPARATION) < 0.02  # mm, 1 and 2 ranks, dolfinx 0.5 and 0.9
     assert np.all(np.diff(d) >= 0.0) and d[-1] > 0.99 * case.params.d_cri
     # crack measures (clot_fenicsx.crack): the crack starts at the hole before the peak and
@@ -130,11 +127,12 @@ def test_damage_increment_must_be_a_fraction():
     assert TimeStepping(t_end=1.0, dt=0.1, damage_increment=0.05).damage_increment == 0.05
 
 
-#: the quick double-edge specimen at u_y/u_x = 0.5 loaded to separation (``to_separation``):
-#: measured with dolfinx 0.5, separated at u_x = 9.2915 mm serially (186 steps, 182 s) and
-#: at the same displacement on 2 ranks (186 steps, to 1e-12 mm); peak shear force 0.087612 N
-#: at u_x = 8.195 mm; the force falls below 5 % there (4.9 %)
-DOUBLE_EDGE_SEPARATION = 9.29
+#: the quick double-edge specimen at u_y/u_x = 0.5 loaded to separation (``to_separation``),
+#: with this specimen's tau_d (``mixed_mode.TAU_D_FACTOR``, 0.15 s): measured with dolfinx
+#: 0.5, separated at u_x = 8.7572 mm serially (196 steps, 222 s); peak shear force
+#: 0.086965 N at u_x = 8.133 mm; the force falls below 5 % there (4.9 %). With tau_d = 0.3 s
+#: (before 2026-12-25): separated at 9.2915 mm, peak 0.087612 N at 8.195 mm.
+DOUBLE_EDGE_SEPARATION = 8.757
 
 
 @pytest.mark.ci_lane("host")
@@ -158,7 +156,7 @@ def test_double_edge_separates(mpi_tmp_path):
     s = result.summary()
     assert s["separated"] is True and s["crack_band_connected"] is True
     assert F[-1] < 0.05 * F[i]
-    assert F[i] == pytest.approx(0.08761, rel=0.01) and u[i] == pytest.approx(8.195, rel=0.02)
+    assert F[i] == pytest.approx(0.08697, rel=0.01) and u[i] == pytest.approx(8.133, rel=0.02)
     assert abs(u[-1] - DOUBLE_EDGE_SEPARATION) < 0.1  # mm, 1 and 2 ranks
     # the damage starts at a notch tip, (5, 0) or (15, 0) mm, before the maximum
     x, y = s["initiation_point"]

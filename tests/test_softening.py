@@ -169,7 +169,9 @@ def test_notched_strip_softens():
           f"{[r.snes_iterations for r in sim.records]}")
     assert 0 < i < len(F) - 4  # a rising branch, then at least four softening steps
     assert np.all(np.diff(F[i:]) < 0.0)  # gradual, monotonic softening
-    assert F[-1] < 0.5 * F[i] and u[-1] > 1.2 * u[i]
+    # tau_d = 0.0125 s: measured peak 0.1596 N at 1.648 mm, half of it 0.12 mm later in 16
+    # steps (with 0.1 s the softening took 20 % of u_c: the viscous damage slows it)
+    assert F[-1] < 0.5 * F[i] and u[-1] > 1.04 * u[i]
     assert np.all(np.diff(F[: i + 1]) > 0.0)
 
 

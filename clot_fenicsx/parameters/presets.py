@@ -12,8 +12,12 @@ __all__ = ["DEFAULT_PRESET", "SOFTENING_CONTROL", "PRESETS", "PRESET_KEY",
 
 #: Overrides that switch on the softening control for fracture runs past
 #: the peak force (docs/parameters.md, "Loading past the peak force"):
-#: ``preset("middle").with_overrides(SOFTENING_CONTROL)``.
-SOFTENING_CONTROL = {"tau_d": 0.1, "degrade_compaction": False, "f_res": 3e-3,
+#: ``preset("middle").with_overrides(SOFTENING_CONTROL)``. tau_d is for a load-point
+#: speed of 0.5 mm/s (the demos scale it with the rate, ``cases.model_parameters``): 0.0125 s,
+#: 0.00625 mm of travel, is where halving it moves the paper-resolution plate's peak force by
+#: less than 1 % (-0.74 %; the earlier 0.1 s put it 14 % above the limit tau_d -> 0,
+#: docs/full-runs.md, "How small are the softening controls at this resolution").
+SOFTENING_CONTROL = {"tau_d": 0.0125, "degrade_compaction": False, "f_res": 3e-3,
                      "tau_drain": 1e-3, "residual_convex": True}
 
 #: Name of the preset that equals ``ClotParameters()``.

@@ -55,6 +55,13 @@ TENSION = math.inf
 #: u_c 0.07 % earlier than with the default f_res (r_res acts only on broken points).
 F_RES = 0.03
 RESIDUAL_RATIO = 0.03
+#: this specimen's tau_d, relative to SOFTENING_CONTROL's (docs/fracture.md, "tau_d of the
+#: double-edge specimen"): with the default (0.0375 s at 1/6 mm/s) or twice it the quick case
+#: at u_y/u_x = 0.5 stalls on the Ybar rows of the band right after the peak (at 11 % of the
+#: peak with twice it); with 4 times it (0.15 s) it separates, and halving it to twice the
+#: default moves the peak by -0.44 % and u_c by -0.87 % (the 1 % rule of docs/parameters.md
+#: holds on the quick mesh)
+TAU_D_FACTOR = 4.0
 
 FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 12.0, "du": 0.1,
         "du_max": 0.25, "stop_drop": 0.5, "every": 10, "max_cutbacks": 6, "petsc": None}
@@ -118,7 +125,8 @@ def _case(name, label, ratio, cfg, evolving=True, levels=(), initial=False):
     softening_control = cfg.get("softening_control", True)
     params = model_parameters(params, softening_control, SHEAR_RATE)
     if softening_control:
-        params = params.replace(f_res=F_RES, residual_ratio=RESIDUAL_RATIO)
+        params = params.replace(f_res=F_RES, residual_ratio=RESIDUAL_RATIO,
+                                tau_d=TAU_D_FACTOR * params.tau_d)
     return Case(name=name, label=label, specimen=_specimen(cfg), params=params,
                 setup=_setup_for(ratio), rate=SHEAR_RATE, u_end=cfg["u_end"], du=cfg["du"],
                 du_max=cfg["du_max"], stop_drop=cfg["stop_drop"], snapshots=tuple(levels),

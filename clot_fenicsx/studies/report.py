@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from ..cases import SOFTENING_CONTROL_REFERENCE_RATE
+
 __all__ = ["markdown_report"]
 
 
@@ -24,14 +26,17 @@ def markdown_report(study, summary: dict) -> str:
             f"`{x['folder']}` ({', '.join(x['cases'])}: {x['ranks']} rank(s), "
             f"{x['wall_time_s']:.0f} s)" for x in study.sources) + ".", ""]
     if study.softening_control:
+        tau_ref = study.softening_control.get("tau_d", 0.0)
+        ref_rate = SOFTENING_CONTROL_REFERENCE_RATE
         lines += ["Softening control (not in the paper) lets the runs continue past the "
                   f"force maximum: `{study.softening_control}` "
                   "(`clot_fenicsx.parameters.SOFTENING_CONTROL`, see "
-                  "docs/parameters.md), with tau_d scaled to 0.05 mm of load-point travel "
-                  "(tau_d = 0.1 s x 0.5 mm/s / rate) and, for the cracked specimens, f_res and "
-                  "residual_ratio of the specimen (docs/fracture.md; the values of every "
-                  "case are in summary.json); `--paper-law` runs the paper's rate-independent law "
-                  "instead.", ""]
+                  f"docs/parameters.md), with tau_d scaled to {tau_ref * ref_rate:g} mm of "
+                  f"load-point travel (tau_d = {tau_ref:g} s x {ref_rate:g} mm/s / rate) "
+                  "and, for the cracked specimens, f_res, residual_ratio (and tau_d) of the "
+                  "specimen "
+                  "(docs/fracture.md; the values of every case are in summary.json); "
+                  "`--paper-law` runs the paper's rate-independent law instead.", ""]
     else:
         lines += ["Damage law: the paper's rate-independent law (no numerical "
                   "softening control).", ""]

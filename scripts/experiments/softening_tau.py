@@ -5,9 +5,11 @@ tau_d / 8"). The rest of the command line is that of ``clot-fenicsx``:
     TAU_SCALE=0.125 mpirun -n 2 .venv/bin/python scripts/experiments/softening_tau.py \
         demo plate-hole --out out/plate-tau8
 
-Each case's summary.json records the tau_d it ran with (its "parameters"); the report's
-general remark on the softening control prints the scaled values but still states the
-reference rule (0.1 s at 0.5 mm/s).
+TAU_SCALE multiplies the package's tau_d (``parameters.SOFTENING_CONTROL``): 0.0125 s at
+0.5 mm/s since 2026-12-25. The runs of docs/full-runs.md made with TAU_SCALE=0.125 before that
+date scaled the earlier 0.1 s, and equal today's default (TAU_SCALE=1). Each case's
+summary.json records the tau_d it ran with (its "parameters"), and the report prints the
+scaled reference value.
 """
 
 import os
