@@ -59,11 +59,14 @@ def test_quick_plate_separates(mpi_tmp_path):
     assert 0.15 < F[i] < 0.18  # the quick plate's peak (quarter, N): 0.1577
     assert abs(u[-1] - U_SEPARATION) < 0.02  # mm, 1 and 2 ranks, dolfinx 0.5 and 0.9
     assert np.all(np.diff(d) >= 0.0) and d[-1] > 0.99 * case.params.d_cri
-    # crack measures (clot_fenicsx.crack): the crack starts at the hole before the peak and
+    # crack measures (clot_fenicsx.crack): the crack starts at the hole at the peak and
     # runs along the ligament (7.5 mm) at y ~ 0 to the outer edge
     s, c = summary, result.curve
     assert s["initiation_site"] == "hole" and s["crack_origin"] == [2.5, 0.0]
-    assert s["initiation_displacement"] < u[i]
+    # d reaches 0.5 d_cri at the force maximum: measured 1.2822 mm against u_c 1.2777 mm on 2
+    # ranks (with tau_d = 0.1 s, before 2026-12-25, 1.331 against 1.370: the viscous damage
+    # lagged behind the load)
+    assert abs(s["initiation_displacement"] - u[i]) < 0.02 * u[i]
     x, y = s["initiation_point"]
     assert math.hypot(x, y) < 3.0 and abs(y) < 0.5
     L = c["crack_length"]
@@ -127,12 +130,12 @@ def test_damage_increment_must_be_a_fraction():
     assert TimeStepping(t_end=1.0, dt=0.1, damage_increment=0.05).damage_increment == 0.05
 
 
-#: the quick double-edge specimen at u_y/u_x = 0.5 loaded to separation (``to_separation``),
-#: with this specimen's tau_d (``mixed_mode.TAU_D_FACTOR``, 0.15 s): measured with dolfinx
-#: 0.5, separated at u_x = 8.7572 mm serially (196 steps, 222 s); peak shear force
-#: 0.086965 N at u_x = 8.133 mm; the force falls below 5 % there (4.9 %). With tau_d = 0.3 s
-#: (before 2026-12-25): separated at 9.2915 mm, peak 0.087612 N at 8.195 mm.
-DOUBLE_EDGE_SEPARATION = 8.757
+#: the quick double-edge specimen at u_y/u_x = 0.5 loaded to separation (``to_separation``,
+#: this specimen's tau_d = 0.3 s, ``mixed_mode.TAU_D_FACTOR``): measured with dolfinx 0.5,
+#: separated at u_x = 9.2915 mm serially (186 steps, 182 s) and at the same displacement on
+#: 2 ranks (186 steps, to 1e-12 mm); peak shear force 0.087612 N at u_x = 8.195 mm; the force
+#: falls below 5 % there (4.9 %). With half that tau_d: 8.7572 mm, peak 0.086965 N at 8.133 mm
+DOUBLE_EDGE_SEPARATION = 9.29
 
 
 @pytest.mark.ci_lane("host")
@@ -156,7 +159,7 @@ def test_double_edge_separates(mpi_tmp_path):
     s = result.summary()
     assert s["separated"] is True and s["crack_band_connected"] is True
     assert F[-1] < 0.05 * F[i]
-    assert F[i] == pytest.approx(0.08697, rel=0.01) and u[i] == pytest.approx(8.133, rel=0.02)
+    assert F[i] == pytest.approx(0.08761, rel=0.01) and u[i] == pytest.approx(8.195, rel=0.02)
     assert abs(u[-1] - DOUBLE_EDGE_SEPARATION) < 0.1  # mm, 1 and 2 ranks
     # the damage starts at a notch tip, (5, 0) or (15, 0) mm, before the maximum
     x, y = s["initiation_point"]
