@@ -133,9 +133,10 @@ def test_plate_band_width_and_peak_grow_with_cd(plate):
 def test_plate_cracks_run_to_separation(plate):
     """The crack starts at the hole and separates the plate (force < 5 % of the peak and a
     broken band to the outer edge) in every case, the mesh ladder at the same load-point
-    displacement within 2 % (measured 1.877-1.893 mm with dolfinx 0.5), and a wider band
-    (larger c_d0/beta_d) separates later (measured 1.810 / 1.893 / 2.033 mm for 0.09 / 0.36 /
-    1.44 mm^2). Before the cap of the nonlocal source was raised to twice the breaking excess
+    displacement within 2 % (measured 1.379-1.380 mm with dolfinx 0.5), and a wider band
+    (larger c_d0/beta_d) separates later (measured 1.220 / 1.379 / 1.624 mm for 0.09 / 0.36 /
+    1.44 mm^2; with tau_d = 0.1 s before 2026-12-25: 1.877-1.893 mm and 1.810 / 1.893 /
+    2.033 mm). Before the cap of the nonlocal source was raised to twice the breaking excess
     (docs/fracture.md, "The cap of the nonlocal source") 0.09 and 1.44 mm^2 stalled."""
     res = plate[0]["results"]
     print("separated", res["separated"], "at", res["separation_displacements_mm"])
@@ -180,7 +181,8 @@ def test_sent_low_fibrin_separates_from_the_notch(fibrin):
     (12, 0), crosses the 8 mm ligament to the free edge and the force falls below 5 % of its
     maximum, while the pin-bearing zones stay below 25 % of the notch's damage
     (docs/fracture.md, "Drainage of broken points"). Measured with dolfinx 0.5: separated at
-    u_y = 20.26 mm, peak 0.1029 N at 18.97 mm, crack 8.05 mm."""
+    u_y = 18.77 mm, peak 0.1018 N at 18.58 mm, crack 8.05 mm, d_grips 0.101 against d_notch
+    0.800 (with tau_d = 0.1 s before 2026-12-25: 20.26 mm, 0.1029 N at 18.97 mm)."""
     summary = fibrin[0]
     case = summary["cases"]["fibrin_low"]
     crack = summary["results"]["low_crack"]
@@ -189,7 +191,7 @@ def test_sent_low_fibrin_separates_from_the_notch(fibrin):
     assert case["status"] == "separated", case["failure"]
     assert crack["separated"] and case["crack_band_connected"]
     assert crack["force_end_over_max"] < 0.05
-    assert 0.095 < case["peak_force_N"] < 0.11  # measured 0.1029 N
+    assert 0.095 < case["peak_force_N"] < 0.11  # measured 0.1018 N
     assert crack["initiation_site"] == "notch"
     x, y = crack["initiation_point"]
     assert math.hypot(x - 12.0, y) < 0.5
