@@ -16,7 +16,7 @@ Asserted, as in the paper:
   damage band;
 * every demo writes its curves, fields, figures, summary.json and report.md; the mixed-mode
   and rate demos run to a force maximum for every case (sent-rates only with
-  ``CLOT_FENICSX_ALL_DEMOS=1``: its three quick rates take ~2.5 CPU minutes).
+  ``CLOT_FENICSX_ALL_DEMOS=1``: its three quick rates take ~1.5 CPU minutes).
 
 The quick meshes resolve the nonlocal length (h_min <= l/2) with enlarged c_d0/beta_d (see the
 study modules): the findings are those of the model, not of the paper's exact numbers.
@@ -225,7 +225,7 @@ def test_evolving_regularization_narrows_the_band(regularization):
 
 # --------------------------------------------------------------------------- the others
 
-#: sent-rates --quick (three rates, ~2.5 CPU minutes, no qualitative assertion of its own) runs
+#: sent-rates --quick (three rates, ~1.5 CPU minutes, no qualitative assertion of its own) runs
 #: only with CLOT_FENICSX_ALL_DEMOS=1, to keep the default suite's demos at ~6 CPU minutes
 ALL_DEMOS = os.environ.get("CLOT_FENICSX_ALL_DEMOS", "") not in ("", "0")
 

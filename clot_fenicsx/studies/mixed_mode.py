@@ -57,11 +57,11 @@ F_RES = 0.03
 RESIDUAL_RATIO = 0.03
 #: this specimen's tau_d, relative to SOFTENING_CONTROL's (docs/fracture.md, "A small tau_d
 #: by default"): 8, i.e. 0.3 s at 1/6 mm/s, the value of all demos before 2026-12-25. With
-#: smaller ones the quick cases stall on the Ybar rows of the band after the peak: at
-#: u_y/u_x = 0.5 with the default or twice it (at 11 % of the peak with twice it), in pure
-#: tension with 4 times it (at 76 % of the peak). Halving 8 to 4 moves the quick peak at
-#: u_y/u_x = 0.5 by -0.74 % and u_c by -0.76 % (the 1 % rule of docs/parameters.md holds on
-#: the quick mesh; at the paper's resolution it is not measured)
+#: the default or twice it the quick case at u_y/u_x = 0.5 stalls on the Ybar rows of the
+#: band after the peak (at 11 % of the peak with twice it); with 4 times it the cases at 0.5,
+#: 0.75 and 1.0 separate, the pure-tension case is untried. Halving 8 to 4 moves the quick
+#: peak at u_y/u_x = 0.5 by -0.74 % and u_c by -0.76 % (the 1 % rule of docs/parameters.md
+#: holds on the quick mesh; at the paper's resolution it is not measured)
 TAU_D_FACTOR = 8.0
 
 FULL = {"resolution": "paper", "mesh": {}, "cd": None, "u_end": 12.0, "du": 0.1,
