@@ -233,10 +233,10 @@ def test_damage_regime_case(mpi_tmp_path):
 
     d = run_damage_case(WORLD, "h0.3", mpi_tmp_path, stop_drop=0.5)
     assert d["status"] == "stopped after the peak" and d["dofs"] == 4292
-    # the demo's case (docs/fracture.md, "The cap of the nonlocal source": 0.16463 N at
-    # u_c = 1.370 mm)
-    assert d["peak_force"] == pytest.approx(0.16463, rel=2e-3)
-    assert d["u_c"] == pytest.approx(1.370, abs=0.02)
+    # the demo's case (docs/fracture.md, "A small tau_d by default": 0.15770 N at u_c =
+    # 1.278 mm; 0.16463 N at 1.370 mm with the former tau_d)
+    assert d["peak_force"] == pytest.approx(0.15770, rel=2e-3)
+    assert d["u_c"] == pytest.approx(1.278, abs=0.02)
     steps = d["steps"]
     # regimes in order, each present: pre-damage, then damaging up to the peak, then after it
     order = [REGIMES.index(s["regime"]) for s in steps]
