@@ -26,9 +26,10 @@ WORLD = MPI.COMM_WORLD
 #: limit 0.1, the nonlocal source capped at twice the breaking excess, broken points
 #: draining into the crack (tau_drain), the convex residual solid (residual_convex), the
 #: staggered passes starting on the last factors (stale_iterations = 2) and tau_d = 0.0125 s
-#: x 0.5/1.2 (SOFTENING_CONTROL since 2026-12-25): measured 1.3814 serially with dolfinx
-#: 0.5, 79 steps (with the earlier tau_d = 0.1 s: 1.8978 on 1 and 2 ranks with dolfinx 0.5,
-#: 1.8817 with dolfinx 0.9, 61 steps). The force falls below 5 % of the peak within a load
+#: x 0.5/1.2 (SOFTENING_CONTROL since 2026-12-25): measured 1.3814 on 1 and 2 ranks with
+#: dolfinx 0.5, 79 steps, and 1.3821 with dolfinx 0.9 (78 steps, 2 ranks) (with the earlier
+#: tau_d = 0.1 s: 1.8978 on 1 and 2 ranks with dolfinx 0.5, 1.8817 with dolfinx 0.9, 61
+#: steps). The force falls below 5 % of the peak within a load
 #: increment or two of ~0.005-0.016 mm, hence the tolerance of 0.02 mm (MUMPS on 2 ranks is
 #: not bit-reproducible from run to run, and the post-peak path follows round-off there;
 #: without the limit one 2-rank run stalled at 61 % of the peak)
